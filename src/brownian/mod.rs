@@ -1,0 +1,66 @@
+//! The Brownian-path role: the only source of randomness, queried by interval.
+//!
+//! A path answers `increment(t0, t1)` with, per Wiener component,
+//! `ΔW = W(t1) − W(t0)` and, when asked, `ΔZ = ∫_{t0}^{t1} (W(s) − W(t0)) ds` (the integral
+//! `I_(1,0)`; methods.md §0.1). Internally both implementations store the pair
+//! `(ΔW, H)` with the space-time Lévy area `H = ΔZ/h − ΔW/2 ~ N(0, h/12)`, independent of
+//! `ΔW`, and combine intervals with Chen's relation
+//! `ΔZ[a,c] = ΔZ[a,b] + ΔZ[b,c] + (c − b) ΔW[a,b]` (methods.md §1.1).
+//!
+//! - [`GridPath`]: fixed cells, each cell's pair drawn directly; queries must be unions of
+//!   whole cells (fast; fixed steps).
+//! - [`BrownianTree`]: an exact virtual Brownian tree; any interval on its dyadic lattice is
+//!   answered exactly, refining by the exact joint `(W, Z)` bridge and coarsening by Chen.
+//!
+//! Noise is keyed per component by a permanent id ([`crate::sde::Sde::noise_key`]) and per
+//! trajectory by its global index ([`rng::trajectory_key`]).
+
+pub mod bridge;
+pub mod grid;
+pub mod rng;
+pub mod tree;
+
+pub use grid::GridPath;
+pub use tree::{BrownianTree, TreeSpec};
+
+use crate::error::Result;
+
+/// The Brownian-path role.
+pub trait BrownianPath: Send {
+    /// Number of Wiener components answered.
+    fn dim(&self) -> usize;
+
+    /// Write `ΔW` over `[t0, t1]` into `dw` and, if given, `ΔZ` into `dz` (both length
+    /// [`dim`](Self::dim)). The answer depends only on the seed, the trajectory, the
+    /// component keys and the interval, never on earlier queries.
+    fn increment(&mut self, t0: f64, t1: f64, dw: &mut [f64], dz: Option<&mut [f64]>) -> Result<()>;
+
+    /// Replace the component keys (when the model's dimension changes between steps).
+    fn set_keys(&mut self, keys: &[u64]);
+}
+
+/// Chen's relation: append interval 2 (length `len2`) to the accumulated interval 1.
+/// `(w, z)` of interval 1 become those of the union.
+#[inline]
+pub fn chen_append(w: &mut f64, z: &mut f64, w2: f64, z2: f64, len2: f64) {
+    *z += z2 + len2 * *w;
+    *w += w2;
+}
+
+/// Convert a float time to an integer lattice coordinate, or fail if it is not on the lattice.
+///
+/// `scale` is the number of lattice cells per unit time from the lattice origin `origin`.
+/// Accepts only times within 1e-3 cells of a lattice point (floating round-off of
+/// `t0 + n h` is ~1e-16 relative, far below that), so an off-lattice time is an error, not a
+/// silent rounding.
+pub(crate) fn lattice_coord(t: f64, origin: f64, scale: f64, max: u64) -> Option<u64> {
+    let c = (t - origin) * scale;
+    if !c.is_finite() || c < -1e-3 {
+        return None;
+    }
+    let r = c.round();
+    if (c - r).abs() > 1e-3 || r > max as f64 {
+        return None;
+    }
+    Some(r as u64)
+}

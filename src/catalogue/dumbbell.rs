@@ -1,0 +1,94 @@
+//! T8: linear Maxwell dumbbell — the nozzle bead fixed, one free bead joined to it by a
+//! Maxwell segment, linearised at length `l₀`; kinetic, with noise on the velocity only.
+//!
+//! `dx = v dt`, `dv = (f − k₁σ) dt + √(2D) dW`, `dσ = (k₂v − σ/τ) dt`, `k₁ = 1/(ρl₀)`,
+//! `k₂ = G/l₀`. Stationary covariance of `(v, σ)`: `Var v = Dτ + D/(τω₀²)`,
+//! `Cov(v, σ) = Dρl₀`, `Var σ = μρD` (ω₀² = k₁k₂). Non-dimensional ρ = l₀ = D = μ = 1,
+//! τ = 1 (G = 1), f = 1, zero start, T = 2. Exact transient moments from the linear form.
+
+use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
+use crate::sde::{ConstantNoise, NoiseKind, Sde};
+
+/// Linear Maxwell dumbbell.
+#[derive(Debug, Clone)]
+pub struct Dumbbell {
+    /// `k₁ = 1/(ρl₀)`.
+    pub k1: f64,
+    /// `k₂ = G/l₀`.
+    pub k2: f64,
+    /// Relaxation time τ.
+    pub tau: f64,
+    /// Constant force per unit mass f.
+    pub force: f64,
+    /// Noise intensity D.
+    pub d: f64,
+    /// End time.
+    pub t_end: f64,
+    noise: ConstantNoise,
+}
+
+impl Dumbbell {
+    /// Parameters with ρ = l₀ = D = μ = 1 and relaxation time `tau` (G = 1/τ).
+    pub fn with_tau(tau: f64) -> Self {
+        let d = 1.0;
+        Dumbbell {
+            k1: 1.0,
+            k2: 1.0 / tau,
+            tau,
+            force: 1.0,
+            d,
+            t_end: 2.0,
+            noise: ConstantNoise::on_components(&[1], &[(2.0 * d).sqrt()]),
+        }
+    }
+
+    /// τ = 1.
+    pub fn standard() -> Self {
+        Self::with_tau(1.0)
+    }
+}
+
+impl Sde for Dumbbell {
+    type Diffusion = ConstantNoise;
+    fn dim(&self) -> usize {
+        3
+    }
+    fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = x[1];
+        out[1] = self.force - self.k1 * x[2];
+        out[2] = self.k2 * x[1] - x[2] / self.tau;
+    }
+    fn diffusion(&self) -> &ConstantNoise {
+        &self.noise
+    }
+}
+
+impl TestProblem for Dumbbell {
+    fn info(&self) -> ProblemInfo {
+        ProblemInfo {
+            name: "dumbbell",
+            title: "T8 linear Maxwell dumbbell (x, v, sigma), noise on v, T = 2",
+            label: "T8",
+            t_end: self.t_end,
+            structure: Structure {
+                noise: NoiseKind::Additive,
+                linear: true,
+            },
+            reference: StrongReference::Fine,
+            default_steps: &[8, 16, 32, 64, 128, 256],
+            note: None,
+        }
+    }
+    fn x0(&self) -> Vec<f64> {
+        vec![0.0; 3]
+    }
+    fn linear_form(&self) -> Option<LinearForm> {
+        Some(LinearForm {
+            d: 3,
+            m: 1,
+            a: vec![0.0, 1.0, 0.0, 0.0, 0.0, -self.k1, 0.0, self.k2, -1.0 / self.tau],
+            f: vec![0.0, self.force, 0.0],
+            b: vec![0.0, (2.0 * self.d).sqrt(), 0.0],
+        })
+    }
+}

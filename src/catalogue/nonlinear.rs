@@ -1,0 +1,65 @@
+//! A smooth nonlinear additive-noise problem on which the order-1.5 schemes show their
+//! generic strong order 1.5 (on linear drift they show 2, see [`crate::scheme::SchemeMeta`]).
+//!
+//! Double well `dX = (X − X³) dt + σ dW`, σ = 0.5, X₀ = 0.5, T = 1. The leading local error
+//! of the 1.5 schemes is `a'' b² I_(1,1,0)` with `a'' = −6X ≠ 0`, mean zero and standard
+//! deviation `O(h²)`, hence global strong order 1.5. No closed form; strong errors use a
+//! fine reference on the same path. Stationary density `∝ exp((X²/2 − X⁴/4)·2/σ²)`.
+
+use super::{ProblemInfo, StrongReference, Structure, TestProblem};
+use crate::sde::{ConstantNoise, NoiseKind, Sde};
+
+/// Double-well potential with additive noise.
+#[derive(Debug, Clone)]
+pub struct DoubleWell {
+    /// Noise σ.
+    pub sigma: f64,
+    /// Initial value.
+    pub x0: f64,
+    noise: ConstantNoise,
+}
+
+impl DoubleWell {
+    /// σ = 0.5, X₀ = 0.5, T = 1.
+    pub fn standard() -> Self {
+        DoubleWell {
+            sigma: 0.5,
+            x0: 0.5,
+            noise: ConstantNoise::on_components(&[0], &[0.5]),
+        }
+    }
+}
+
+impl Sde for DoubleWell {
+    type Diffusion = ConstantNoise;
+    fn dim(&self) -> usize {
+        1
+    }
+    fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = x[0] - x[0] * x[0] * x[0];
+    }
+    fn diffusion(&self) -> &ConstantNoise {
+        &self.noise
+    }
+}
+
+impl TestProblem for DoubleWell {
+    fn info(&self) -> ProblemInfo {
+        ProblemInfo {
+            name: "double-well",
+            title: "double well: dX = (X - X^3) dt + 0.5 dW, X0 = 0.5, T = 1",
+            label: "extra",
+            t_end: 1.0,
+            structure: Structure {
+                noise: NoiseKind::Additive,
+                linear: false,
+            },
+            reference: StrongReference::Fine,
+            default_steps: &[8, 16, 32, 64, 128, 256],
+            note: None,
+        }
+    }
+    fn x0(&self) -> Vec<f64> {
+        vec![self.x0]
+    }
+}

@@ -1,0 +1,102 @@
+//! T1 / T2: Ornstein–Uhlenbeck `dX = λX dt + σ dW` (additive, linear).
+//!
+//! Exact law `X(t) ~ N(e^{λt}X₀, σ²(e^{2λt} − 1)/(2λ))`; stationary variance `−σ²/(2λ)`.
+//! Strong errors use a fine reference on the same path (the exact solution needs the whole
+//! path, not only `W(T)`).
+
+use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
+use crate::sde::{ConstantNoise, NoiseKind, Sde};
+
+/// Ornstein–Uhlenbeck process.
+#[derive(Debug, Clone)]
+pub struct Ou {
+    name: &'static str,
+    title: &'static str,
+    label: &'static str,
+    /// Drift rate λ (< 0).
+    pub lambda: f64,
+    /// Noise σ.
+    pub sigma: f64,
+    /// Initial value.
+    pub x0: f64,
+    /// End time.
+    pub t_end: f64,
+    steps: &'static [u64],
+    noise: ConstantNoise,
+}
+
+impl Ou {
+    /// General OU problem with a catalogue name.
+    pub fn new(name: &'static str, lambda: f64, sigma: f64, x0: f64, t_end: f64) -> Self {
+        Ou {
+            name,
+            title: "dX = λX dt + σ dW",
+            label: "T1",
+            lambda,
+            sigma,
+            x0,
+            t_end,
+            steps: &[8, 16, 32, 64, 128, 256],
+            noise: ConstantNoise::on_components(&[0], &[sigma]),
+        }
+    }
+
+    /// T1: λ = −1, σ = 1, X₀ = 1, T = 1 (mean 0.367879, variance 0.432332 at T).
+    pub fn standard() -> Self {
+        let mut p = Self::new("ou", -1.0, 1.0, 1.0, 1.0);
+        p.title = "T1 OU: dX = -X dt + dW, X0 = 1, T = 1";
+        p
+    }
+
+    /// T2: λ = −10⁶, σ = 10³ (stationary variance 0.5), X₀ = 1, T = 10⁻⁵.
+    pub fn stiff() -> Self {
+        let mut p = Self::new("stiff-ou", -1e6, 1e3, 1.0, 1e-5);
+        p.title = "T2 stiff OU: dX = -1e6 X dt + 1e3 dW, X0 = 1, T = 1e-5";
+        p.label = "T2";
+        p.steps = &[32, 64, 128, 256, 512, 1024];
+        p
+    }
+}
+
+impl Sde for Ou {
+    type Diffusion = ConstantNoise;
+    fn dim(&self) -> usize {
+        1
+    }
+    fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = self.lambda * x[0];
+    }
+    fn diffusion(&self) -> &ConstantNoise {
+        &self.noise
+    }
+}
+
+impl TestProblem for Ou {
+    fn info(&self) -> ProblemInfo {
+        ProblemInfo {
+            name: self.name,
+            title: self.title,
+            label: self.label,
+            t_end: self.t_end,
+            structure: Structure {
+                noise: NoiseKind::Additive,
+                linear: true,
+            },
+            reference: StrongReference::Fine,
+            default_steps: self.steps,
+            note: None,
+        }
+    }
+    fn x0(&self) -> Vec<f64> {
+        vec![self.x0]
+    }
+    fn linear_form(&self) -> Option<LinearForm> {
+        Some(LinearForm {
+            d: 1,
+            m: 1,
+            a: vec![self.lambda],
+            f: vec![0.0],
+            b: vec![self.sigma],
+        })
+    }
+}

@@ -1,0 +1,409 @@
+//! The `jetsde` command line.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::catalogue::{self, Problem};
+use crate::error::{Error, Result};
+use crate::report::{self, CsvOut};
+use crate::scheme::SchemeName;
+use crate::study::{self, Progress, StrongConfig, TimingConfig, WeakConfig};
+
+/// jetsde: SDE schemes, convergence and work–precision studies, built around the 3-D
+/// electrospinning jet model.
+///
+/// Run with no arguments to do the showcase study (strong convergence of every scheme on
+/// OU, a nonlinear additive problem and GBM) into ./jetsde-out.
+#[derive(Debug, Parser)]
+#[command(name = "jetsde", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Worker threads for ensembles (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the catalogue problems and the schemes with their metadata.
+    List,
+    /// Strong or weak convergence study: errors with 95 % CIs and fitted orders.
+    ///
+    /// Writes DIR/convergence.csv, DIR/orders.csv, DIR/convergence.svg and DIR/meta.json.
+    /// Example: jetsde convergence --problem ou --schemes em,sra1 --kind strong --out out/ou
+    Convergence(ConvArgs),
+    /// Work–precision: error (with CI) against run time per path and drift evaluations.
+    ///
+    /// Writes DIR/work_precision.csv, DIR/work_precision.svg and DIR/meta.json.
+    WorkPrecision(WpArgs),
+    /// The showcase study that `jetsde` with no arguments runs.
+    Showcase {
+        /// Output directory.
+        #[arg(long, default_value = "jetsde-out")]
+        out: PathBuf,
+        /// Paths per study.
+        #[arg(long, default_value_t = 1000)]
+        paths: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Kind {
+    Strong,
+    Weak,
+}
+
+#[derive(Debug, clap::Args)]
+struct Common {
+    /// Catalogue problem (see `jetsde list`).
+    #[arg(long)]
+    problem: String,
+    /// Comma-separated schemes (see `jetsde list`), e.g. em,milstein,platen15.
+    #[arg(long, value_delimiter = ',', required = true)]
+    schemes: Vec<String>,
+    /// Comma-separated step counts n (h = T/n); default: the problem's ladder.
+    #[arg(long, value_delimiter = ',')]
+    steps: Option<Vec<u64>>,
+    /// Number of paths.
+    #[arg(long, default_value_t = 1000)]
+    paths: usize,
+    /// Seed; trajectory i of a seed always sees the same Brownian path.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
+struct ConvArgs {
+    #[command(flatten)]
+    common: Common,
+    /// strong (pathwise error) or weak (error of exact moments).
+    #[arg(long, value_enum, default_value_t = Kind::Strong)]
+    kind: Kind,
+    /// Reference scheme for problems without a pathwise exact solution.
+    #[arg(long)]
+    reference: Option<String>,
+    /// Choose the number of paths for this 95 % CI half-width of the finest-level error
+    /// (relative to that error), from a pilot of 100 paths; overrides --paths.
+    #[arg(long)]
+    ci_rel: Option<f64>,
+}
+
+#[derive(Debug, clap::Args)]
+struct WpArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Paths per timed run (the first paths of the error study).
+    #[arg(long, default_value_t = 200)]
+    timing_paths: usize,
+    /// Timed repetitions (median and IQR are reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+}
+
+/// Entry point of the binary.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return std::process::ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    }
+    let res = match cli.command {
+        None => showcase(Path::new("jetsde-out"), 1000, 1),
+        Some(Command::Showcase { out, paths, seed }) => showcase(&out, paths, seed),
+        Some(Command::List) => {
+            list();
+            Ok(())
+        }
+        Some(Command::Convergence(a)) => convergence(&a).map(|_| ()),
+        Some(Command::WorkPrecision(a)) => work_precision(&a),
+    };
+    match res {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn parse_schemes(names: &[String]) -> Result<Vec<SchemeName>> {
+    names.iter().filter(|s| !s.trim().is_empty()).map(|s| SchemeName::parse(s)).collect()
+}
+
+fn make_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
+struct Setup {
+    problem: Box<dyn Problem>,
+    schemes: Vec<SchemeName>,
+    steps: Vec<u64>,
+}
+
+fn setup(c: &Common) -> Result<Setup> {
+    let problem = catalogue::problem(&c.problem)?;
+    let schemes = parse_schemes(&c.schemes)?;
+    if schemes.is_empty() {
+        return Err(Error::invalid("--schemes", "", "name at least one scheme"));
+    }
+    for &s in &schemes {
+        problem.check_scheme(s)?;
+    }
+    let steps = c.steps.clone().unwrap_or_else(|| problem.info().default_steps.to_vec());
+    if steps.len() < 2 || steps.contains(&0) {
+        return Err(Error::invalid("--steps", format!("{steps:?}"), "give at least two positive step counts, e.g. 8,16,32,64"));
+    }
+    if c.paths < 2 {
+        return Err(Error::invalid("--paths", c.paths, "need at least 2"));
+    }
+    make_dir(&c.out)?;
+    Ok(Setup { problem, schemes, steps })
+}
+
+/// `jetsde convergence`. Returns the fitted orders.
+fn convergence(a: &ConvArgs) -> Result<Vec<study::OrderFit>> {
+    let start = Instant::now();
+    let s = setup(&a.common)?;
+    let info = s.problem.info();
+    let out = &a.common.out;
+    let reference = a.reference.as_deref().map(SchemeName::parse).transpose()?;
+    let mut paths = a.common.paths;
+    if let Some(rel) = a.ci_rel {
+        if !(rel > 0.0 && rel < 1.0) {
+            return Err(Error::invalid("--ci-rel", rel, "must be in (0, 1), e.g. 0.05"));
+        }
+        paths = plan(&*s.problem, &s, a.common.seed, rel)?;
+        eprintln!("planned {paths} paths for a relative 95% half-width of {rel}");
+    }
+    let progress = Progress::bar(paths as u64, "");
+    let mut fits = Vec::new();
+    let mut conv = CsvOut::create(out.join("convergence.csv"), if a.kind == Kind::Strong { report::STRONG_HEADER } else { report::WEAK_HEADER })?;
+    let mut orders = CsvOut::create(out.join("orders.csv"), report::ORDERS_HEADER)?;
+    let mut strong_pts = Vec::new();
+    let mut weak_pts = Vec::new();
+    let mut extra = Vec::new();
+    for &sch in &s.schemes {
+        match a.kind {
+            Kind::Strong => {
+                let mut cfg = StrongConfig::new(vec![sch], s.steps.clone(), paths, a.common.seed);
+                cfg.reference_scheme = reference;
+                let st = s.problem.strong(&cfg, &progress)?;
+                report::strong_rows(&mut conv, &st.points)?;
+                report::order_rows(&mut orders, &st.fits)?;
+                extra.push(serde_json::json!({"scheme": sch, "reference": st.reference, "reference_check": st.reference_check}));
+                if let Some(rc) = &st.reference_check {
+                    if !rc.passed {
+                        eprintln!(
+                            "warning: reference check failed for {sch}: |ref(h) - ref(h/2)| = {:e} is not below a tenth of the smallest error {:e}",
+                            rc.difference, rc.min_error
+                        );
+                    }
+                }
+                strong_pts.extend(st.points);
+                fits.extend(st.fits);
+            }
+            Kind::Weak => {
+                let cfg = WeakConfig { schemes: vec![sch], steps: s.steps.clone(), paths, seed: a.common.seed };
+                let st = s.problem.weak(&cfg, &progress)?;
+                report::weak_rows(&mut conv, &st.points)?;
+                report::order_rows(&mut orders, &st.fits)?;
+                weak_pts.extend(st.points);
+                fits.extend(st.fits);
+            }
+        }
+    }
+    progress.finish();
+    let title = format!("{} convergence: {}", if a.kind == Kind::Strong { "strong" } else { "weak" }, info.name);
+    match a.kind {
+        Kind::Strong => report::plot_strong(&out.join("convergence.svg"), &title, &strong_pts, &fits)?,
+        Kind::Weak => report::plot_weak(&out.join("convergence.svg"), &title, &weak_pts, &fits)?,
+    }
+    let meta = serde_json::json!({
+        "command": "convergence",
+        "kind": if a.kind == Kind::Strong { "strong" } else { "weak" },
+        "problem": info,
+        "schemes": s.schemes,
+        "steps": s.steps,
+        "paths": paths,
+        "seed": a.common.seed,
+        "reference": extra,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(out.join("meta.json"), &meta)?;
+    print_fits(&info.name, &fits);
+    Ok(fits)
+}
+
+/// Pilot run of 100 paths at the finest level to size the study.
+fn plan(problem: &dyn Problem, s: &Setup, seed: u64, rel: f64) -> Result<usize> {
+    let mut need = 2;
+    for &sch in &s.schemes {
+        let mut cfg = StrongConfig::new(vec![sch], s.steps.clone(), 100, seed);
+        cfg.bootstrap = 0;
+        cfg.reference_check_paths = 0;
+        let st = problem.strong(&cfg, &Progress::hidden())?;
+        let Some(p) = st.points.last() else { continue };
+        let sd = p.se * (p.paths as f64).sqrt();
+        need = need.max(study::plan_paths(sd, rel * p.error));
+    }
+    Ok(need)
+}
+
+fn print_fits(problem: &str, fits: &[study::OrderFit]) {
+    println!("{problem}:");
+    println!("  {:<12} {:<10} {:>7} {:>17} {:>9}", "scheme", "target", "order", "95% CI", "expected");
+    for f in fits {
+        println!(
+            "  {:<12} {:<10} {:>7.3} [{:>6.3}, {:>6.3}] {:>9}",
+            f.scheme,
+            f.target,
+            f.order,
+            f.ci_low,
+            f.ci_high,
+            f.expected.map(|e| format!("{e}")).unwrap_or_else(|| "-".into())
+        );
+    }
+}
+
+/// `jetsde work-precision`.
+fn work_precision(a: &WpArgs) -> Result<()> {
+    let start = Instant::now();
+    let s = setup(&a.common)?;
+    let info = s.problem.info();
+    let out = &a.common.out;
+    if a.repeats == 0 || a.timing_paths == 0 {
+        return Err(Error::invalid("--repeats/--timing-paths", format!("{}/{}", a.repeats, a.timing_paths), "both must be at least 1"));
+    }
+    let timing_paths = a.timing_paths.min(a.common.paths);
+    let progress = Progress::bar(a.common.paths as u64, "");
+    let mut wp = CsvOut::create(out.join("work_precision.csv"), report::WP_HEADER)?;
+    let mut all_pts = Vec::new();
+    let mut all_t = Vec::new();
+    for &sch in &s.schemes {
+        let cfg = StrongConfig::new(vec![sch], s.steps.clone(), a.common.paths, a.common.seed);
+        let st = s.problem.strong(&cfg, &progress)?;
+        progress.phase(1, format!("timing {sch}"));
+        let tc = TimingConfig {
+            schemes: vec![sch],
+            steps: s.steps.clone(),
+            paths: timing_paths,
+            seed: a.common.seed,
+            repeats: a.repeats,
+            warmup: 1,
+        };
+        let t = s.problem.time_runs(&tc)?;
+        report::wp_rows(&mut wp, &st.points, &t, timing_paths)?;
+        all_pts.extend(st.points);
+        all_t.extend(t);
+    }
+    progress.finish();
+    report::plot_wp(&out.join("work_precision.svg"), &format!("work-precision: {}", info.name), &all_pts, &all_t)?;
+    let meta = serde_json::json!({
+        "command": "work-precision",
+        "problem": info,
+        "schemes": s.schemes,
+        "steps": s.steps,
+        "paths": a.common.paths,
+        "timing_paths": timing_paths,
+        "repeats": a.repeats,
+        "seconds": "per path, single thread, median of the repeats after one warm-up",
+        "seed": a.common.seed,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(out.join("meta.json"), &meta)?;
+    println!("{}: wrote {}", info.name, out.join("work_precision.csv").display());
+    Ok(())
+}
+
+fn list() {
+    println!("Problems (jetsde convergence --problem NAME):");
+    for p in catalogue::all() {
+        let i = p.info();
+        let compat: Vec<&str> = SchemeName::ALL.iter().filter(|s| p.check_scheme(**s).is_ok()).map(|s| s.as_str()).collect();
+        println!("  {:<16} {}", i.name, i.title);
+        println!(
+            "  {:<16} [{}; noise {}{}; strong reference: {}; T = {}; schemes: {}]",
+            "",
+            i.label,
+            p.noise_kind().name(),
+            if i.structure.linear { ", linear drift" } else { "" },
+            match i.reference {
+                catalogue::StrongReference::Exact => "exact",
+                catalogue::StrongReference::Fine => "fine path",
+            },
+            i.t_end,
+            compat.join(",")
+        );
+        if let Some(n) = i.note {
+            println!("  {:<16} note: {n}", "");
+        }
+    }
+    println!();
+    println!("Schemes (--schemes a,b,...):");
+    println!(
+        "  {:<11} {:<34} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
+        "name", "title", "str.add", "str.diag", "weak.add", "ode", "dZ", "est", "drift evals/step"
+    );
+    let o = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_else(|| "-".into());
+    for s in SchemeName::ALL {
+        let m = s.meta();
+        println!(
+            "  {:<11} {:<34} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
+            m.name,
+            m.title,
+            o(m.strong_additive),
+            o(m.strong_diagonal),
+            o(m.weak_additive),
+            m.ode_order,
+            if m.needs_dz { "yes" } else { "no" },
+            if m.embedded_estimate { "yes" } else { "no" },
+            m.drift_evals
+        );
+    }
+    println!();
+    println!("Strong order on linear drift with additive noise: 2 for platen15, sra1, sra3 (see the scheme docs).");
+}
+
+/// The showcase: strong convergence on OU (all additive schemes), the double well (order 1.5
+/// visible) and GBM (em, milstein, platen15).
+fn showcase(out: &Path, paths: usize, seed: u64) -> Result<()> {
+    let runs: [(&str, &[&str]); 3] = [
+        ("ou", &["em", "milstein", "platen15", "sra1", "sra3", "heun-weak2"]),
+        ("double-well", &["em", "platen15", "sra1", "sra3"]),
+        ("gbm", &["em", "milstein", "platen15"]),
+    ];
+    println!("jetsde showcase: strong convergence, {paths} paths, seed {seed}, output in {}", out.display());
+    for (problem, schemes) in runs {
+        let a = ConvArgs {
+            common: Common {
+                problem: problem.into(),
+                schemes: schemes.iter().map(|s| s.to_string()).collect(),
+                steps: None,
+                paths,
+                seed,
+                out: out.join(problem),
+            },
+            kind: Kind::Strong,
+            reference: None,
+            ci_rel: None,
+        };
+        convergence(&a)?;
+    }
+    println!("figures: {}/*/convergence.svg", out.display());
+    Ok(())
+}

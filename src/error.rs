@@ -1,0 +1,82 @@
+//! Error type shared by the library. Every variant carries the data a user needs to act on it;
+//! the library returns these instead of panicking on user input.
+
+use thiserror::Error;
+
+/// Errors produced by jetsde.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A scheme was paired with a model whose noise structure it cannot integrate.
+    #[error("scheme `{scheme}` cannot integrate problem `{problem}`: {reason}")]
+    Incompatible {
+        scheme: String,
+        problem: String,
+        reason: String,
+    },
+    /// A name given on the command line or in a file is not known.
+    #[error("unknown {what} `{name}`; valid: {valid}")]
+    Unknown {
+        what: &'static str,
+        name: String,
+        valid: String,
+    },
+    /// A numeric or structural argument is out of its valid range.
+    #[error("invalid {key} = {value}: {reason}")]
+    Invalid {
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// A Brownian path was queried at a time it cannot represent exactly.
+    #[error("Brownian path cannot answer the interval [{t0}, {t1}]: {reason}")]
+    PathQuery { t0: f64, t1: f64, reason: String },
+    /// The state became non-finite or exceeded the blow-up bound.
+    #[error(
+        "solution diverged at t = {t:e} (step h = {h:e}): component {component} = {value:e}; \
+         reduce the step size or use a more stable scheme"
+    )]
+    Diverged {
+        t: f64,
+        h: f64,
+        component: usize,
+        value: f64,
+    },
+    /// The step controller asked for a step smaller than allowed.
+    #[error("step size too small at t = {t:e}: h = {h:e}")]
+    StepSizeTooSmall { t: f64, h: f64 },
+    /// The solve loop hit its step budget.
+    #[error("step budget of {max_steps} exhausted at t = {t:e}")]
+    MaxSteps { t: f64, max_steps: u64 },
+    /// I/O on an output file failed.
+    #[error("I/O error on `{path}`: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing a figure failed.
+    #[error("plotting `{path}` failed: {reason}")]
+    Plot { path: String, reason: String },
+}
+
+impl Error {
+    /// Wrap an I/O error together with the file it concerns.
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+
+    /// Convenience constructor for [`Error::Invalid`].
+    pub fn invalid(key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+        Error::Invalid {
+            key: key.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Result alias.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

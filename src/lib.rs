@@ -1,0 +1,31 @@
+//! # jetsde
+//!
+//! A research toolkit for stochastic differential equations built around the 3-D
+//! electrospinning jet model of Lauricella, Pisignano & Succi (2016).
+//!
+//! An SDE solve has four independent roles, each a trait, and one loop ([`solve::solve`]):
+//!
+//! | role | trait | implementations |
+//! |---|---|---|
+//! | model | [`sde::Sde`] (its [`sde::Diffusion`] type declares the noise structure) | [`catalogue`] problems |
+//! | scheme | [`scheme::Scheme`] | EM, Milstein, Platen 1.5, SRA1, SRA3, stochastic Heun |
+//! | Brownian path | [`brownian::BrownianPath`] | [`brownian::GridPath`], [`brownian::BrownianTree`] |
+//! | step controller | [`control::StepController`] | [`control::ConstantStep`] |
+//!
+//! Studies ([`study`]) measure strong and weak convergence with confidence intervals and
+//! work–precision; [`plot`] draws them as SVG.
+
+pub mod brownian;
+pub mod catalogue;
+pub mod cli;
+pub mod control;
+pub mod error;
+pub mod observe;
+pub mod plot;
+pub mod report;
+pub mod scheme;
+pub mod sde;
+pub mod solve;
+pub mod study;
+
+pub use error::{Error, Result};

@@ -1,0 +1,112 @@
+//! Shared stage engine of the Rößler SRA family (additive noise), used by
+//! [`super::sra1`] and [`super::sra3`].
+//!
+//! `H_1 = X_n`, `H_i = X_n + h Σ_{j<i} A_ij a(t_n + c_j h, H_j) + Σ_{j<i} B_ij · BΔZ/h`,
+//! `X_{n+1} = X_n + h Σ_i α_i a(t_n + c_i h, H_i) + BΔW` (methods.md §1.5; constant `B`).
+//! The embedded Euler–Maruyama companion gives the local error estimate
+//! `e = h[Σ α_i a(H_i) − a(H_1)]` at no extra cost (methods.md §2.1, E1).
+
+use super::{Scheme, SchemeMeta};
+use crate::sde::{AdditiveNoise, Sde};
+
+/// An SRA tableau for autonomous-noise additive SDEs.
+#[derive(Debug)]
+pub struct SraTableau {
+    /// Metadata of the scheme this tableau defines.
+    pub meta: &'static SchemeMeta,
+    /// Drift coefficients `A_ij` (row `i`, `j < i`).
+    pub a: &'static [&'static [f64]],
+    /// Noise-stage coefficients `B_ij` multiplying `BΔZ/h`.
+    pub b: &'static [&'static [f64]],
+    /// Weights `α_i`.
+    pub alpha: &'static [f64],
+    /// Stage times `c⁽⁰⁾_i`.
+    pub c: &'static [f64],
+}
+
+impl SraTableau {
+    /// Number of stages.
+    pub fn stages(&self) -> usize {
+        self.alpha.len()
+    }
+}
+
+/// SRA cache.
+#[derive(Debug, Clone)]
+pub struct Sra {
+    tab: &'static SraTableau,
+    k: Vec<Vec<f64>>,
+    stage: Vec<f64>,
+    w: Vec<f64>,
+    est: Vec<f64>,
+}
+
+impl Sra {
+    /// Cache for `model` with tableau `tab`.
+    pub fn new<M: Sde>(model: &M, tab: &'static SraTableau) -> Self {
+        let d = model.dim();
+        Sra {
+            tab,
+            k: vec![vec![0.0; d]; tab.stages()],
+            stage: vec![0.0; d],
+            w: vec![0.0; d],
+            est: vec![0.0; d],
+        }
+    }
+}
+
+impl<M> Scheme<M> for Sra
+where
+    M: Sde,
+    M::Diffusion: AdditiveNoise,
+{
+    fn meta(&self) -> &'static SchemeMeta {
+        self.tab.meta
+    }
+    fn drift_evals_per_step(&self) -> usize {
+        self.tab.stages()
+    }
+    fn step(&mut self, model: &M, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]) {
+        let tab = self.tab;
+        let bm = model.diffusion();
+        let d = x.len();
+        // w = BΔZ/h
+        self.w.fill(0.0);
+        for (j, &z) in dz.iter().enumerate() {
+            bm.add_column(j, z / h, &mut self.w);
+        }
+        model.drift(t, x, &mut self.k[0]);
+        for i in 1..tab.stages() {
+            self.stage.copy_from_slice(x);
+            for j in 0..i {
+                let (aij, bij) = (tab.a[i][j], tab.b[i][j]);
+                if aij != 0.0 {
+                    let kj = &self.k[j];
+                    for q in 0..d {
+                        self.stage[q] += h * aij * kj[q];
+                    }
+                }
+                if bij != 0.0 {
+                    for q in 0..d {
+                        self.stage[q] += bij * self.w[q];
+                    }
+                }
+            }
+            model.drift(t + tab.c[i] * h, &self.stage, &mut self.k[i]);
+        }
+        for q in 0..d {
+            let mut s = 0.0;
+            for i in 0..tab.stages() {
+                s += tab.alpha[i] * self.k[i][q];
+            }
+            self.est[q] = h * (s - self.k[0][q]);
+            x[q] += h * s;
+        }
+        for (j, &w) in dw.iter().enumerate() {
+            bm.add_column(j, w, x);
+        }
+    }
+    fn error_estimate(&self) -> Option<&[f64]> {
+        Some(&self.est)
+    }
+}

@@ -1,0 +1,328 @@
+//! The model role: an Itô SDE `dX = a(t, X) dt + Σ_j b^j(t, X) dW^j`.
+//!
+//! A model states its noise structure through the *type* of its diffusion
+//! ([`Sde::Diffusion`]). Schemes state what they need as trait bounds on that type
+//! ([`AdditiveNoise`], [`DiagonalNoise`], [`MilsteinCorrection`]), so an impossible pairing
+//! does not compile. When names arrive at run time (CLI, scene files), each diffusion type
+//! builds the schemes it supports by name ([`Diffusion::build_scheme`]) and answers
+//! [`Error::Incompatible`] for the rest. The capability lives on the diffusion type rather
+//! than on the model because two model impls differing only in an associated type conflict
+//! (E0119).
+
+use crate::error::Result;
+use crate::scheme::{self, Scheme, SchemeName};
+
+/// Noise structure of a model, as data (for listings, tables and expected orders).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseKind {
+    /// No noise at all: an ODE written as an SDE with zero Wiener components.
+    None,
+    /// Constant diffusion matrix `B` (`d × m`), independent of `t` and `X`.
+    Additive,
+    /// `m = d` and `b^k` depends on `X^k` only, acting on component `k` only.
+    Diagonal,
+    /// Anything else (state-dependent, non-diagonal); Euler–Maruyama only, Milstein for `m = 1`.
+    General,
+}
+
+impl NoiseKind {
+    /// Kebab-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            NoiseKind::None => "none",
+            NoiseKind::Additive => "additive",
+            NoiseKind::Diagonal => "diagonal",
+            NoiseKind::General => "general",
+        }
+    }
+}
+
+/// Grouping of the noise columns for the grouped Platen form (methods.md §1.4.4).
+///
+/// Columns in one group must have vanishing mixed second derivatives of the drift,
+/// `∂²a/∂b^j∂b^{j'} = 0` for `j ≠ j'` in the same group. Then
+/// `Σ_{j∈g} a''(b^j, b^j) = a''(β^g, β^g)` with `β^g = Σ_{j∈g} b^j`, and the `h²` term of
+/// Platen 1.5 needs two drift evaluations per group instead of two per column.
+#[derive(Debug, Clone)]
+pub struct NoiseGroups {
+    /// `groups[g]` lists the noise columns of group `g`.
+    pub groups: Vec<Vec<usize>>,
+}
+
+/// The model role.
+pub trait Sde: Sync {
+    /// The diffusion, whose type declares the noise structure.
+    type Diffusion: Diffusion;
+
+    /// State dimension `d`.
+    fn dim(&self) -> usize;
+
+    /// Drift `a(t, x)`, written into `out` (length `d`; overwrite, do not accumulate).
+    fn drift(&self, t: f64, x: &[f64], out: &mut [f64]);
+
+    /// The diffusion.
+    fn diffusion(&self) -> &Self::Diffusion;
+
+    /// Permanent identifier of Wiener component `j`. The Brownian path keys its noise by this
+    /// id, so a component keeps its path when the model's dimension changes (the jet inserts
+    /// and removes beads). Defaults to `j`.
+    fn noise_key(&self, j: usize) -> u64 {
+        j as u64
+    }
+
+    /// Noise groups for grouped Platen 1.5, if the model's structure allows them
+    /// (velocity dependence of the drift is component-local; methods.md §0.2 items 2–3).
+    fn noise_groups(&self) -> Option<&NoiseGroups> {
+        None
+    }
+}
+
+/// The diffusion of a model.
+pub trait Diffusion: Sync + Sized {
+    /// Structure class of this diffusion.
+    fn kind(&self) -> NoiseKind;
+
+    /// Number of Wiener components `m`.
+    fn noise_dim(&self) -> usize;
+
+    /// `out += Σ_j b^j(t, x) dw_j`.
+    fn apply(&self, t: f64, x: &[f64], dw: &[f64], out: &mut [f64]);
+
+    /// Build the named scheme for a model with this diffusion, or explain why it cannot be.
+    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>>;
+}
+
+/// Additive noise: a constant matrix `B`.
+pub trait AdditiveNoise: Diffusion {
+    /// `out += scale · b^j` (column `j` of `B`).
+    fn add_column(&self, j: usize, scale: f64, out: &mut [f64]);
+}
+
+/// Diagonal noise: `m = d`, `b^k = b^k(t, x_k)` acting on component `k` only.
+pub trait DiagonalNoise: Diffusion {
+    /// `b^k(t, x_k)`.
+    fn b(&self, t: f64, k: usize, xk: f64) -> f64;
+    /// `∂b^k/∂x_k (t, x_k)`.
+    fn db(&self, t: f64, k: usize, xk: f64) -> f64;
+}
+
+/// Diffusions that can supply the Milstein correction `Σ_{j1,j2} L^{j1} b^{j2} I_{(j1,j2)}`
+/// for the structures where it needs only `ΔW` (additive: zero; diagonal; scalar noise).
+pub trait MilsteinCorrection: Diffusion {
+    /// `out += ` the Milstein correction at `(t, x)` for increments `dw` over a step `h`.
+    fn add_milstein(&self, t: f64, x: &[f64], dw: &[f64], h: f64, out: &mut [f64]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Concrete diffusion types
+// ---------------------------------------------------------------------------------------------
+
+/// Constant (additive) noise `B`, stored column-sparse: column `j` has entries
+/// `(rows[p], vals[p])` for `p in col_ptr[j]..col_ptr[j+1]`.
+///
+/// With zero columns it is the noise of an ODE ([`NoiseKind::None`]), and every scheme for
+/// additive noise reduces to its deterministic Runge–Kutta method.
+#[derive(Debug, Clone)]
+pub struct ConstantNoise {
+    col_ptr: Vec<usize>,
+    rows: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl ConstantNoise {
+    /// No noise (an ODE).
+    pub fn none() -> Self {
+        ConstantNoise {
+            col_ptr: vec![0],
+            rows: Vec::new(),
+            vals: Vec::new(),
+        }
+    }
+
+    /// One column per listed state component: column `j` is `vals[j] e_{rows[j]}`.
+    pub fn on_components(rows: &[usize], vals: &[f64]) -> Self {
+        assert_eq!(rows.len(), vals.len(), "one value per row");
+        ConstantNoise {
+            col_ptr: (0..=rows.len()).collect(),
+            rows: rows.to_vec(),
+            vals: vals.to_vec(),
+        }
+    }
+
+    /// Dense `d × m` matrix given column by column (`cols[j]` has length `d`); zeros are dropped.
+    pub fn from_columns(cols: &[Vec<f64>]) -> Self {
+        let mut col_ptr = vec![0];
+        let mut rows = Vec::new();
+        let mut vals = Vec::new();
+        for c in cols {
+            for (i, &v) in c.iter().enumerate() {
+                if v != 0.0 {
+                    rows.push(i);
+                    vals.push(v);
+                }
+            }
+            col_ptr.push(rows.len());
+        }
+        ConstantNoise { col_ptr, rows, vals }
+    }
+
+    /// Entries `(row, value)` of column `j`.
+    pub fn column(&self, j: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.col_ptr[j]..self.col_ptr[j + 1];
+        self.rows[r.clone()].iter().copied().zip(self.vals[r].iter().copied())
+    }
+}
+
+impl Diffusion for ConstantNoise {
+    fn kind(&self) -> NoiseKind {
+        if self.noise_dim() == 0 { NoiseKind::None } else { NoiseKind::Additive }
+    }
+    fn noise_dim(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+    fn apply(&self, _t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
+        for (j, &w) in dw.iter().enumerate() {
+            self.add_column(j, w, out);
+        }
+    }
+    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
+        scheme::build_additive(model, name)
+    }
+}
+
+impl AdditiveNoise for ConstantNoise {
+    #[inline]
+    fn add_column(&self, j: usize, scale: f64, out: &mut [f64]) {
+        for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+            out[self.rows[p]] += scale * self.vals[p];
+        }
+    }
+}
+
+impl MilsteinCorrection for ConstantNoise {
+    /// Additive noise: `L^j b = 0`, the correction vanishes and Milstein is exactly EM.
+    fn add_milstein(&self, _t: f64, _x: &[f64], _dw: &[f64], _h: f64, _out: &mut [f64]) {}
+}
+
+/// Diagonal linear (multiplicative) noise `b^k(x_k) = μ_k x_k` (geometric Brownian motion).
+#[derive(Debug, Clone)]
+pub struct LinearDiagonalNoise {
+    /// `μ_k`, one per state component.
+    pub mu: Vec<f64>,
+}
+
+impl Diffusion for LinearDiagonalNoise {
+    fn kind(&self) -> NoiseKind {
+        NoiseKind::Diagonal
+    }
+    fn noise_dim(&self) -> usize {
+        self.mu.len()
+    }
+    fn apply(&self, _t: f64, x: &[f64], dw: &[f64], out: &mut [f64]) {
+        for k in 0..self.mu.len() {
+            out[k] += self.mu[k] * x[k] * dw[k];
+        }
+    }
+    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
+        scheme::build_diagonal(model, name)
+    }
+}
+
+impl DiagonalNoise for LinearDiagonalNoise {
+    #[inline]
+    fn b(&self, _t: f64, k: usize, xk: f64) -> f64 {
+        self.mu[k] * xk
+    }
+    #[inline]
+    fn db(&self, _t: f64, k: usize, _xk: f64) -> f64 {
+        self.mu[k]
+    }
+}
+
+impl MilsteinCorrection for LinearDiagonalNoise {
+    /// Diagonal noise: `½ b^k ∂_k b^k ((ΔW^k)² − h)` per component.
+    fn add_milstein(&self, t: f64, x: &[f64], dw: &[f64], h: f64, out: &mut [f64]) {
+        for k in 0..self.mu.len() {
+            out[k] += 0.5 * self.b(t, k, x[k]) * self.db(t, k, x[k]) * (dw[k] * dw[k] - h);
+        }
+    }
+}
+
+/// Linear general noise `b^j(x) = G_j x` with `d × d` matrices `G_j` (row-major).
+///
+/// For one Wiener component (`m = 1`, e.g. the Kubo oscillator) the Milstein correction
+/// `½ G² x ((ΔW)² − h)` needs only `ΔW`, and Milstein is offered; for `m > 1` it would need
+/// Lévy areas unless the `G_j` commute, so only Euler–Maruyama is offered.
+#[derive(Debug, Clone)]
+pub struct LinearNoise {
+    d: usize,
+    mats: Vec<Vec<f64>>,
+}
+
+impl LinearNoise {
+    /// Build from `m` row-major `d × d` matrices.
+    pub fn new(d: usize, mats: Vec<Vec<f64>>) -> Self {
+        for g in &mats {
+            assert_eq!(g.len(), d * d, "each G_j is d × d");
+        }
+        LinearNoise { d, mats }
+    }
+
+    fn mat_vec_add(&self, j: usize, x: &[f64], scale: f64, out: &mut [f64]) {
+        let g = &self.mats[j];
+        for i in 0..self.d {
+            let mut s = 0.0;
+            for k in 0..self.d {
+                s += g[i * self.d + k] * x[k];
+            }
+            out[i] += scale * s;
+        }
+    }
+}
+
+impl Diffusion for LinearNoise {
+    fn kind(&self) -> NoiseKind {
+        NoiseKind::General
+    }
+    fn noise_dim(&self) -> usize {
+        self.mats.len()
+    }
+    fn apply(&self, _t: f64, x: &[f64], dw: &[f64], out: &mut [f64]) {
+        for (j, &w) in dw.iter().enumerate() {
+            self.mat_vec_add(j, x, w, out);
+        }
+    }
+    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
+        if name == SchemeName::Milstein && model.diffusion().noise_dim() != 1 {
+            return Err(scheme::incompatible(
+                name,
+                "Milstein on general noise with several Wiener components needs Lévy areas; \
+                 only scalar noise (m = 1) is supported",
+            ));
+        }
+        scheme::build_general(model, name)
+    }
+}
+
+impl MilsteinCorrection for LinearNoise {
+    /// Scalar noise: `L^1 b = G (G x)`, correction `½ G² x ((ΔW)² − h)`.
+    /// Only valid for `m = 1` (enforced by [`Diffusion::build_scheme`]).
+    fn add_milstein(&self, _t: f64, x: &[f64], dw: &[f64], h: f64, out: &mut [f64]) {
+        debug_assert_eq!(self.mats.len(), 1);
+        let d = self.d;
+        let g = &self.mats[0];
+        let c = 0.5 * (dw[0] * dw[0] - h);
+        for i in 0..d {
+            let mut s = 0.0;
+            for k in 0..d {
+                let mut gx = 0.0;
+                for l in 0..d {
+                    gx += g[k * d + l] * x[l];
+                }
+                s += g[i * d + k] * gx;
+            }
+            out[i] += c * s;
+        }
+    }
+}

@@ -1,0 +1,144 @@
+//! Order fitting in log–log with confidence intervals (methods.md §3.3), and planning of
+//! the number of paths (§3.2).
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// A fitted convergence order `error ≈ C h^p`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OrderFit {
+    /// Scheme name.
+    pub scheme: String,
+    /// What was fitted (`strong`, or a weak target's name).
+    pub target: String,
+    /// Fitted order `p` (weighted least squares in log–log).
+    pub order: f64,
+    /// Lower end of the 95 % confidence interval of `p`.
+    pub ci_low: f64,
+    /// Upper end of the 95 % confidence interval of `p`.
+    pub ci_high: f64,
+    /// Standard error of `p`.
+    pub se: f64,
+    /// Fitted constant `C`.
+    pub constant: f64,
+    /// Bootstrap-over-paths 95 % interval, where computed.
+    pub boot_low: Option<f64>,
+    /// Upper end of the bootstrap interval.
+    pub boot_high: Option<f64>,
+    /// Expected order for this scheme on this problem's structure.
+    pub expected: Option<f64>,
+    /// Step sizes used in the fit.
+    pub h_used: Vec<f64>,
+}
+
+/// Result of a weighted line fit `y = a + p x`.
+#[derive(Debug, Clone, Copy)]
+pub struct LineFit {
+    /// Slope.
+    pub slope: f64,
+    /// Intercept.
+    pub intercept: f64,
+    /// Standard error of the slope.
+    pub se: f64,
+    /// Half-width of the 95 % interval (`t_{0.975, n−2} · se`).
+    pub half_width: f64,
+}
+
+/// Weighted least squares of `ln e` on `ln h` with weights `1/Var(ln e_k) ≈ (e_k/SE_k)²`.
+///
+/// The slope's variance is `s²/Σw(x − x̄)²` with the Birge factor `s² = max(1, χ²/(n−2))`:
+/// the known per-level variances when the line fits within them, inflated by the misfit
+/// when it does not (pre-asymptotic curvature, correlated levels). The 95 % half-width uses
+/// Student's t with `n − 2` degrees of freedom. Levels with a non-positive, non-finite error
+/// or standard error are skipped; `None` if fewer than three remain.
+pub fn wls(h: &[f64], e: &[f64], se: &[f64]) -> Option<LineFit> {
+    let pts: Vec<(f64, f64, f64)> = h
+        .iter()
+        .zip(e)
+        .zip(se)
+        .filter(|((h, e), s)| **h > 0.0 && **e > 0.0 && e.is_finite() && s.is_finite() && **s >= 0.0)
+        .map(|((h, e), s)| {
+            let rel = (s / e).max(1e-12);
+            (h.ln(), e.ln(), 1.0 / (rel * rel))
+        })
+        .collect();
+    let n = pts.len();
+    if n < 3 {
+        return None;
+    }
+    let sw: f64 = pts.iter().map(|p| p.2).sum();
+    let xb = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
+    let yb = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
+    let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - xb) * (p.0 - xb)).sum();
+    let sxy: f64 = pts.iter().map(|p| p.2 * (p.0 - xb) * (p.1 - yb)).sum();
+    let slope = sxy / sxx;
+    let intercept = yb - slope * xb;
+    let chi2: f64 = pts
+        .iter()
+        .map(|p| p.2 * (p.1 - intercept - slope * p.0).powi(2))
+        .sum();
+    let dof = (n - 2) as f64;
+    let s2 = (chi2 / dof).max(1.0);
+    let se_slope = (s2 / sxx).sqrt();
+    let t = StudentsT::new(0.0, 1.0, dof).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN);
+    Some(LineFit {
+        slope,
+        intercept,
+        se: se_slope,
+        half_width: t * se_slope,
+    })
+}
+
+/// Ordinary least-squares slope of `ln e` on `ln h` (for bootstrap replicates).
+pub fn ols_slope(h: &[f64], e: &[f64]) -> f64 {
+    let n = h.len() as f64;
+    let xs: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let ys: Vec<f64> = e.iter().map(|v| v.ln()).collect();
+    let xb = xs.iter().sum::<f64>() / n;
+    let yb = ys.iter().sum::<f64>() / n;
+    let sxx: f64 = xs.iter().map(|x| (x - xb) * (x - xb)).sum();
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - xb) * (y - yb)).sum();
+    sxy / sxx
+}
+
+/// Choose the asymptotic levels (methods.md §3.3): given levels sorted by decreasing `h`,
+/// drop the coarsest while the slope between it and its neighbour departs from the median
+/// neighbour slope by more than 0.3, keeping at least three levels. Returns the index of
+/// the first level kept.
+pub fn asymptotic_start(h: &[f64], e: &[f64]) -> usize {
+    let n = h.len();
+    if n < 4 {
+        return 0;
+    }
+    let slopes: Vec<f64> = (0..n - 1)
+        .map(|k| (e[k].ln() - e[k + 1].ln()) / (h[k].ln() - h[k + 1].ln()))
+        .collect();
+    let mut sorted: Vec<f64> = slopes.iter().copied().filter(|s| s.is_finite()).collect();
+    if sorted.is_empty() {
+        return 0;
+    }
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let med = sorted[sorted.len() / 2];
+    let mut start = 0;
+    while start + 3 < n && !((slopes[start] - med).abs() <= 0.3) {
+        start += 1;
+    }
+    start
+}
+
+/// Number of paths for a 95 % CI half-width `target` given a pilot standard deviation `sd`:
+/// `M = ⌈(1.96 sd / target)²⌉` (at least 2).
+pub fn plan_paths(sd: f64, target: f64) -> usize {
+    let m = (1.96 * sd / target).powi(2).ceil();
+    if m.is_finite() { (m as usize).max(2) } else { usize::MAX }
+}
+
+/// Percentile (linear interpolation) of sorted data, `q ∈ [0, 1]`.
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    sorted[lo] + (pos - lo as f64) * (sorted[hi] - sorted[lo])
+}
