@@ -178,6 +178,7 @@ pub fn all() -> Vec<Box<dyn Problem>> {
     vec![
         Box::new(ou::Ou::standard()),
         Box::new(ou::Ou::stiff()),
+        Box::new(ou::OuBeads::new(10)),
         Box::new(gbm::Gbm::strong_set()),
         Box::new(gbm::Gbm::weak_set()),
         Box::new(kubo::Kubo::standard()),

@@ -100,3 +100,84 @@ impl TestProblem for Ou {
         })
     }
 }
+
+/// `3N` independent OU components `dX_i = λX_i dt + σ dW_i`, laid out as `N` "beads" with
+/// three axes each, and declaring one noise group per axis (valid: the drift is linear, so
+/// every mixed second derivative vanishes). The size knob for benches and scaling tests.
+#[derive(Debug, Clone)]
+pub struct OuBeads {
+    /// Beads `N` (state dimension `3N`).
+    pub beads: usize,
+    /// Drift rate λ.
+    pub lambda: f64,
+    /// Noise σ.
+    pub sigma: f64,
+    noise: ConstantNoise,
+    groups: crate::sde::NoiseGroups,
+}
+
+impl OuBeads {
+    /// `N` beads with λ = −1, σ = 1, X₀ = 1, T = 1.
+    pub fn new(beads: usize) -> Self {
+        let d = 3 * beads;
+        let rows: Vec<usize> = (0..d).collect();
+        OuBeads {
+            beads,
+            lambda: -1.0,
+            sigma: 1.0,
+            noise: ConstantNoise::on_components(&rows, &vec![1.0; d]),
+            groups: crate::sde::NoiseGroups {
+                groups: (0..3).map(|g| (0..beads).map(|k| 3 * k + g).collect()).collect(),
+            },
+        }
+    }
+}
+
+impl Sde for OuBeads {
+    type Diffusion = ConstantNoise;
+    fn dim(&self) -> usize {
+        3 * self.beads
+    }
+    fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = self.lambda * v;
+        }
+    }
+    fn diffusion(&self) -> &ConstantNoise {
+        &self.noise
+    }
+    fn noise_groups(&self) -> Option<&crate::sde::NoiseGroups> {
+        Some(&self.groups)
+    }
+}
+
+impl TestProblem for OuBeads {
+    fn info(&self) -> ProblemInfo {
+        ProblemInfo {
+            name: "ou-beads",
+            title: "3N independent OU components (N = 10 beads), grouped noise, T = 1",
+            label: "T1",
+            t_end: 1.0,
+            structure: Structure {
+                noise: NoiseKind::Additive,
+                linear: true,
+            },
+            reference: StrongReference::Fine,
+            default_steps: &[8, 16, 32, 64, 128, 256],
+            note: None,
+        }
+    }
+    fn x0(&self) -> Vec<f64> {
+        vec![1.0; 3 * self.beads]
+    }
+    fn linear_form(&self) -> Option<LinearForm> {
+        let d = self.dim();
+        let mut a = vec![0.0; d * d];
+        let mut b = vec![0.0; d * d];
+        for i in 0..d {
+            a[i * d + i] = self.lambda;
+            b[i * d + i] = self.sigma;
+        }
+        Some(LinearForm { d, m: d, a, f: vec![0.0; d], b })
+    }
+}
