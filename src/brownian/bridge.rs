@@ -19,8 +19,12 @@ pub struct Split {
 /// `z ~ N(0, h/16)`, `n ~ N(0, h/12)`; `z0`, `n0` are the standard normals behind `z`, `n`.
 #[inline]
 pub fn midpoint(h: f64, w: f64, hh: f64, z0: f64, n0: f64) -> Split {
-    let z = (h / 16.0).sqrt() * z0;
-    let n = (h / 12.0).sqrt() * n0;
+    midpoint_scaled(w, hh, (h / 16.0).sqrt() * z0, (h / 12.0).sqrt() * n0)
+}
+
+/// [`midpoint`] with the normals already scaled: `z ~ N(0, h/16)`, `n ~ N(0, h/12)`.
+#[inline]
+pub fn midpoint_scaled(w: f64, hh: f64, z: f64, n: f64) -> Split {
     let w1 = 0.5 * w + 1.5 * hh + z;
     Split {
         left: (w1, 0.25 * hh - 0.5 * z + 0.5 * n),

@@ -1,6 +1,6 @@
 //! Exact virtual Brownian tree for `(W, Z)` jointly.
 
-use super::bridge::{dz_of, midpoint};
+use super::bridge::{dz_of, midpoint_scaled};
 use super::rng::{KeyedRng, combine};
 use super::{BrownianPath, chen_append, lattice_coord};
 use crate::error::{Error, Result};
@@ -116,6 +116,8 @@ pub struct BrownianTree {
     traj_key: u64,
     keys: Vec<u64>,
     levels: usize,
+    // Per level e: (√(len_e/16), √(len_e/12)), the scales of the midpoint bridge's normals.
+    scales: Vec<(f64, f64)>,
     // Per-component descent cache, `levels` entries per component.
     cw: Vec<f64>,
     ch: Vec<f64>,
@@ -134,6 +136,12 @@ impl BrownianTree {
             traj_key,
             keys: Vec::new(),
             levels: spec.depth as usize + 1,
+            scales: (0..=spec.depth)
+                .map(|e| {
+                    let len = spec.root_len() / (1u64 << e) as f64;
+                    ((len / 16.0).sqrt(), (len / 12.0).sqrt())
+                })
+                .collect(),
             cw: Vec::new(),
             ch: Vec::new(),
             cidx: Vec::new(),
@@ -173,11 +181,11 @@ impl BrownianTree {
         while e < depth {
             let j = index >> (depth - e);
             let right = (index >> (depth - e - 1)) & 1 == 1;
-            let len = root_len / (1u64 << e) as f64;
             let mut rng = KeyedRng::new(combine(combine(combine(self.keys[c], root), e as u64 + 1), j));
-            let z0 = rng.normal();
-            let n0 = rng.normal();
-            let s = midpoint(len, self.cw[base + e as usize], self.ch[base + e as usize], z0, n0);
+            let (sz, sn) = self.scales[e as usize];
+            let z = sz * rng.normal();
+            let n = sn * rng.normal();
+            let s = midpoint_scaled(self.cw[base + e as usize], self.ch[base + e as usize], z, n);
             let (w, h) = if right { s.right } else { s.left };
             e += 1;
             self.cw[base + e as usize] = w;

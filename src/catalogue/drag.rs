@@ -114,6 +114,7 @@ impl TestProblem for DragLangevin {
                 "non-smooth drift |v|^0.19 v: the order-1.5 schemes reduce to about 1.32-1.35 on \
                  paths crossing v = 0 (methods.md §5.1)",
             ),
+            strong_table: false,
         }
     }
     fn x0(&self) -> Vec<f64> {

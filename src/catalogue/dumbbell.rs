@@ -75,8 +75,9 @@ impl TestProblem for Dumbbell {
                 linear: true,
             },
             reference: StrongReference::Fine,
-            default_steps: &[8, 16, 32, 64, 128, 256],
+            default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
+            strong_table: true,
         }
     }
     fn x0(&self) -> Vec<f64> {

@@ -78,6 +78,7 @@ impl TestProblem for Gbm {
             reference: StrongReference::Exact,
             default_steps: self.steps,
             note: None,
+            strong_table: self.mu >= 0.5,
         }
     }
     fn x0(&self) -> Vec<f64> {

@@ -74,8 +74,9 @@ impl TestProblem for Maxwell {
                 linear: true,
             },
             reference: StrongReference::Exact,
-            default_steps: &[16, 32, 64, 128, 256, 512],
+            default_steps: &[128, 256, 512, 1024, 2048, 4096],
             note: None,
+            strong_table: true,
         }
     }
     fn x0(&self) -> Vec<f64> {

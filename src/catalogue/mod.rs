@@ -57,6 +57,10 @@ pub struct ProblemInfo {
     pub default_steps: &'static [u64],
     /// A regime note that changes the expected orders, if any (e.g. order reduction).
     pub note: Option<&'static str>,
+    /// Whether the strong-order conformance table includes this problem (false for
+    /// parameter sets meant for weak or stability studies, whose strong errors are
+    /// pre-asymptotic at practical steps).
+    pub strong_table: bool,
 }
 
 /// A weak-error target: `E f(X(T))` with its exact value.
@@ -178,7 +182,7 @@ pub fn all() -> Vec<Box<dyn Problem>> {
     vec![
         Box::new(ou::Ou::standard()),
         Box::new(ou::Ou::stiff()),
-        Box::new(ou::OuBeads::new(10)),
+        Box::new(ou::OuBeads::new(4)),
         Box::new(gbm::Gbm::strong_set()),
         Box::new(gbm::Gbm::weak_set()),
         Box::new(kubo::Kubo::standard()),

@@ -4,7 +4,10 @@
 //! Double well `dX = (X − X³) dt + σ dW`, σ = 0.5, X₀ = 0.5, T = 1. The leading local error
 //! of the 1.5 schemes is `a'' b² I_(1,1,0)` with `a'' = −6X ≠ 0`, mean zero and standard
 //! deviation `O(h²)`, hence global strong order 1.5. No closed form; strong errors use a
-//! fine reference on the same path. Stationary density `∝ exp((X²/2 − X⁴/4)·2/σ²)`.
+//! fine reference on the same path. SRA1/SRA3 capture part of that term through their
+//! `ΔZ` stage, so their `h^{1.5}` constant is small and their local slopes approach 1.5 from
+//! above (≈1.6 at h = 1/8 … 1/256, measured); the default ladder h = 2⁻⁷ … 2⁻¹² is in the
+//! asymptotic regime for every scheme. Stationary density `∝ exp((X²/2 − X⁴/4)·2/σ²)`.
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem};
 use crate::sde::{ConstantNoise, NoiseKind, Sde};
@@ -22,10 +25,11 @@ pub struct DoubleWell {
 impl DoubleWell {
     /// σ = 0.5, X₀ = 0.5, T = 1.
     pub fn standard() -> Self {
+        let sigma = 0.5;
         DoubleWell {
-            sigma: 0.5,
+            sigma,
             x0: 0.5,
-            noise: ConstantNoise::on_components(&[0], &[0.5]),
+            noise: ConstantNoise::on_components(&[0], &[sigma]),
         }
     }
 }
@@ -55,8 +59,9 @@ impl TestProblem for DoubleWell {
                 linear: false,
             },
             reference: StrongReference::Fine,
-            default_steps: &[8, 16, 32, 64, 128, 256],
+            default_steps: &[128, 256, 512, 1024, 2048, 4096],
             note: None,
+            strong_table: true,
         }
     }
     fn x0(&self) -> Vec<f64> {

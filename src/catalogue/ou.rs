@@ -36,7 +36,7 @@ impl Ou {
             sigma,
             x0,
             t_end,
-            steps: &[8, 16, 32, 64, 128, 256],
+            steps: &[64, 128, 256, 512, 1024, 2048],
             noise: ConstantNoise::on_components(&[0], &[sigma]),
         }
     }
@@ -53,7 +53,7 @@ impl Ou {
         let mut p = Self::new("stiff-ou", -1e6, 1e3, 1.0, 1e-5);
         p.title = "T2 stiff OU: dX = -1e6 X dt + 1e3 dW, X0 = 1, T = 1e-5";
         p.label = "T2";
-        p.steps = &[32, 64, 128, 256, 512, 1024];
+        p.steps = &[128, 256, 512, 1024, 2048, 4096];
         p
     }
 }
@@ -85,6 +85,7 @@ impl TestProblem for Ou {
             reference: StrongReference::Fine,
             default_steps: self.steps,
             note: None,
+            strong_table: true,
         }
     }
     fn x0(&self) -> Vec<f64> {
@@ -155,7 +156,7 @@ impl TestProblem for OuBeads {
     fn info(&self) -> ProblemInfo {
         ProblemInfo {
             name: "ou-beads",
-            title: "3N independent OU components (N = 10 beads), grouped noise, T = 1",
+            title: "3N independent OU components (N = 4 beads in the catalogue), grouped noise, T = 1",
             label: "T1",
             t_end: 1.0,
             structure: Structure {
@@ -163,8 +164,9 @@ impl TestProblem for OuBeads {
                 linear: true,
             },
             reference: StrongReference::Fine,
-            default_steps: &[8, 16, 32, 64, 128, 256],
+            default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
+            strong_table: true,
         }
     }
     fn x0(&self) -> Vec<f64> {

@@ -1,0 +1,101 @@
+//! The command-line contract that other tools script against.
+
+use std::process::Command;
+
+fn jetsde() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_jetsde"))
+}
+
+fn header(path: &std::path::Path) -> Vec<String> {
+    let s = std::fs::read_to_string(path).unwrap();
+    s.lines().next().unwrap().split(',').map(String::from).collect()
+}
+
+#[test]
+fn convergence_writes_the_four_files() {
+    let dir = std::env::temp_dir().join(format!("jetsde-cli-conv-{}", std::process::id()));
+    let out = jetsde()
+        .args(["convergence", "--problem", "ou", "--schemes", "em,sra1", "--kind", "strong", "--steps", "8,16,32,64", "--paths", "50", "--seed", "3", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let h = header(&dir.join("convergence.csv"));
+    for c in ["scheme", "h", "error", "ci_low", "ci_high", "paths"] {
+        assert!(h.contains(&c.to_string()), "convergence.csv lacks {c}: {h:?}");
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("convergence.csv")).unwrap().lines().count(), 1 + 2 * 4);
+    let h = header(&dir.join("orders.csv"));
+    assert_eq!(&h[..4], &["scheme", "order", "ci_low", "ci_high"]);
+    let svg = std::fs::read_to_string(dir.join("convergence.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("step size h") && svg.contains("sra1"));
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["seed"], 3);
+    assert!(meta["run"]["commit"].is_string() && meta["run"]["wall_seconds"].is_number());
+    assert_eq!(meta["problem"]["name"], "ou");
+}
+
+#[test]
+fn weak_convergence_and_work_precision() {
+    let dir = std::env::temp_dir().join(format!("jetsde-cli-wp-{}", std::process::id()));
+    let out = jetsde()
+        .args(["convergence", "--problem", "gbm-weak", "--schemes", "em", "--kind", "weak", "--steps", "4,8,16", "--paths", "200", "--out"])
+        .arg(dir.join("weak"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(header(&dir.join("weak/convergence.csv")).contains(&"bias".to_string()));
+    let out = jetsde()
+        .args(["work-precision", "--problem", "ou", "--schemes", "em,sra3", "--steps", "8,16,32", "--paths", "40", "--timing-paths", "10", "--repeats", "3", "--out"])
+        .arg(dir.join("wp"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let h = header(&dir.join("wp/work_precision.csv"));
+    for c in ["scheme", "h", "error", "ci_low", "ci_high", "seconds_median", "seconds_iqr", "drift_evals"] {
+        assert!(h.contains(&c.to_string()), "work_precision.csv lacks {c}");
+    }
+    let body = std::fs::read_to_string(dir.join("wp/work_precision.csv")).unwrap();
+    // sra3 costs three drift evaluations per step: 3 · 32 at n = 32.
+    assert!(body.lines().any(|l| l.starts_with("sra3,") && l.split(',').nth(7) == Some("96")), "{body}");
+    assert!(dir.join("wp/work_precision.svg").exists());
+}
+
+#[test]
+fn bad_arguments_say_what_is_valid() {
+    let out = jetsde().args(["convergence", "--problem", "ou", "--schemes", "rk4", "--out", "/tmp/x"]).output().unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("rk4") && e.contains("sra3") && e.contains("platen15"), "{e}");
+
+    let out = jetsde().args(["convergence", "--problem", "gbm", "--schemes", "sra1", "--out", "/tmp/x"]).output().unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("sra1") && e.contains("gbm") && e.contains("additive"), "{e}");
+
+    let out = jetsde().args(["convergence", "--problem", "bogus", "--schemes", "em", "--out", "/tmp/x"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("double-well"));
+
+    let out = jetsde().args(["convergence", "--problem", "ou", "--schemes", "em", "--steps", "8", "--out", "/tmp/x"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("at least two"));
+
+    let out = jetsde().args(["convergence", "--problem", "ou", "--schemes", "em", "--kind", "medium", "--out", "/tmp/x"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("strong"));
+}
+
+#[test]
+fn list_and_help() {
+    let out = jetsde().arg("list").output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    for n in ["em", "milstein", "platen15", "sra1", "sra3", "heun-weak2", "ou", "gbm", "kubo", "maxwell", "dumbbell", "tilted-drag", "drag-langevin"] {
+        assert!(s.contains(n), "list lacks {n}");
+    }
+    let out = jetsde().arg("--help").output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    for c in ["convergence", "work-precision", "list"] {
+        assert!(s.contains(c), "--help lacks {c}");
+    }
+}
