@@ -107,6 +107,25 @@ pub fn weak_rows(out: &mut CsvOut, pts: &[WeakPoint]) -> Result<()> {
     out.flush()
 }
 
+/// Header of `weak_differences.csv`.
+pub const DIFF_HEADER: &[&str] = &["scheme", "target", "h", "h_fine", "diff", "se", "resolved"];
+
+/// Coupled weak differences as CSV rows.
+pub fn diff_rows(out: &mut CsvOut, pts: &[crate::study::WeakDiffPoint]) -> Result<()> {
+    for p in pts {
+        out.row([
+            p.scheme.clone(),
+            p.target.clone(),
+            num(p.h),
+            num(p.h_fine),
+            num(p.diff),
+            num(p.se),
+            p.resolved.to_string(),
+        ])?;
+    }
+    out.flush()
+}
+
 /// Header of `orders.csv`.
 pub const ORDERS_HEADER: &[&str] = &[
     "scheme", "order", "ci_low", "ci_high", "target", "se", "constant", "boot_low", "boot_high", "expected", "levels",
@@ -230,6 +249,9 @@ pub fn plot_weak(path: &Path, title: &str, pts: &[WeakPoint], fits: &[OrderFit])
             .filter(|p| p.scheme == f.scheme && p.target == f.target)
             .map(|p| (p.h, p.error, p.ci_low, p.ci_high))
             .collect();
+        if p.is_empty() {
+            continue; // coupled-difference fits have no bias points of their own
+        }
         series.push((format!("{} {} (p = {:.2})", f.scheme, f.target, f.order), p));
     }
     let slopes = slope_lines(fits, &series);

@@ -65,18 +65,27 @@ fn monte_carlo_matches_exact_recursion() {
     }
 }
 
-/// EM's weak order 1 on GBM (λ = 2, μ = 0.1): the bias (≈ 0.6 at h = 1/4) dwarfs the MC
-/// standard error (≈ 0.005 with 20 000 paths), so every level is resolved and the WLS CI must
-/// contain 1 with half-width ≤ 0.15.
+/// EM's weak order 1 on GBM (λ = 2, μ = 0.1). With λh up to 1/16 the bias
+/// `e^λ − (1 + λh)^{1/h}` is still pre-asymptotic (local slopes ≈ 0.94), and at smaller h
+/// the plain bias sinks into the MC noise; the coupled differences between neighbouring
+/// levels on the same paths have a standard error of the order of the strong error over √M
+/// (≈ 1e-4 here against differences ≥ 4e-3), so h = 1/256 … 1/4096 is resolved with 4000
+/// paths. Claim: the coupled fit's 95 % CI contains 1 and is no wider than ±0.15; and the plain
+/// bias at the coarse levels is resolved (|bias| > 2 half-widths) with the right sign.
 #[test]
 fn em_weak_order_one_on_gbm() {
     let p = catalogue::problem("gbm-weak").unwrap();
-    let cfg = WeakConfig { schemes: vec![SchemeName::Em], steps: vec![8, 16, 32, 64, 128], paths: 20000, seed: 4 };
+    let cfg = WeakConfig { schemes: vec![SchemeName::Em], steps: vec![256, 512, 1024, 2048, 4096], paths: 4000, seed: 4 };
     let st = p.weak(&cfg, &Progress::hidden()).unwrap();
-    let f = st.fits.iter().find(|f| f.target == "E[X]").unwrap();
+    let f = st.diff_fits.iter().find(|f| f.target == "E[X] coupled").unwrap();
     println!("{f:?}");
-    assert!(st.points.iter().filter(|q| q.target == "E[X]").all(|q| q.resolved));
+    assert_eq!(f.h_used.len(), 4, "every coupled difference is resolved");
     assert!(f.ci_low <= 1.0 && 1.0 <= f.ci_high && f.ci_high - f.ci_low <= 0.3, "{f:?}");
+    let coarse = WeakConfig { schemes: vec![SchemeName::Em], steps: vec![8, 16], paths: 4000, seed: 4 };
+    let st = p.weak(&coarse, &Progress::hidden()).unwrap();
+    for q in st.points.iter().filter(|q| q.target == "E[X]") {
+        assert!(q.resolved && q.bias < 0.0, "EM underestimates E X = e^2 at h = {}: {q:?}", q.h);
+    }
 }
 
 /// Heavy: Monte-Carlo weak order 2 of the 1.5 schemes and Heun on OU's second moment.

@@ -50,16 +50,18 @@ pub fn chen_append(w: &mut f64, z: &mut f64, w2: f64, z2: f64, len2: f64) {
 /// Convert a float time to an integer lattice coordinate, or fail if it is not on the lattice.
 ///
 /// `scale` is the number of lattice cells per unit time from the lattice origin `origin`.
-/// Accepts only times within 1e-3 cells of a lattice point (floating round-off of
-/// `t0 + n h` is ~1e-16 relative, far below that), so an off-lattice time is an error, not a
-/// silent rounding.
+/// A time is accepted only within `min(1e-10·c, 1e-3)` cells of lattice point `c`: the
+/// round-off of a time computed as `t0 + n h` is a few ulps, i.e. ~1e-16·c cells, far inside
+/// that window, while an off-lattice time (say 0.3 on a dyadic lattice, or 1e-4 on a lattice
+/// of unit cells) is an error, never a silent rounding.
 pub(crate) fn lattice_coord(t: f64, origin: f64, scale: f64, max: u64) -> Option<u64> {
     let c = (t - origin) * scale;
-    if !c.is_finite() || c < -1e-3 {
+    if !c.is_finite() {
         return None;
     }
     let r = c.round();
-    if (c - r).abs() > 1e-3 || r > max as f64 {
+    let tol = (1e-10 * r.abs().max(1.0)).min(1e-3);
+    if r < 0.0 || (c - r).abs() > tol || r > max as f64 {
         return None;
     }
     Some(r as u64)

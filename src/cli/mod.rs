@@ -32,7 +32,12 @@ enum Command {
     List,
     /// Strong or weak convergence study: errors with 95 % CIs and fitted orders.
     ///
-    /// Writes DIR/convergence.csv, DIR/orders.csv, DIR/convergence.svg and DIR/meta.json.
+    /// Writes DIR/convergence.csv, DIR/orders.csv, DIR/convergence.svg and DIR/meta.json
+    /// (weak studies also DIR/weak_differences.csv: coupled differences between neighbouring
+    /// levels on the same paths, whose fits appear in orders.csv as "<target> coupled").
+    /// Strong errors are E|X_h(T) - X_ref(T)| on the same exact Brownian path at every level;
+    /// weak errors are |E f(X_h(T)) - E f(X(T))| against exact moments, with the Monte-Carlo
+    /// half-width reported separately from the bias.
     /// Example: jetsde convergence --problem ou --schemes em,sra1 --kind strong --out out/ou
     Convergence(ConvArgs),
     /// Work–precision: error (with CI) against run time per path and drift evaluations.
@@ -194,37 +199,48 @@ fn convergence(a: &ConvArgs) -> Result<Vec<study::OrderFit>> {
     let mut fits = Vec::new();
     let mut conv = CsvOut::create(out.join("convergence.csv"), if a.kind == Kind::Strong { report::STRONG_HEADER } else { report::WEAK_HEADER })?;
     let mut orders = CsvOut::create(out.join("orders.csv"), report::ORDERS_HEADER)?;
+    let mut diffs = if a.kind == Kind::Weak {
+        Some(CsvOut::create(out.join("weak_differences.csv"), report::DIFF_HEADER)?)
+    } else {
+        None
+    };
     let mut strong_pts = Vec::new();
     let mut weak_pts = Vec::new();
     let mut extra = Vec::new();
-    for &sch in &s.schemes {
-        match a.kind {
-            Kind::Strong => {
-                let mut cfg = StrongConfig::new(vec![sch], s.steps.clone(), paths, a.common.seed);
-                cfg.reference_scheme = reference;
-                let st = s.problem.strong(&cfg, &progress)?;
-                report::strong_rows(&mut conv, &st.points)?;
-                report::order_rows(&mut orders, &st.fits)?;
-                extra.push(serde_json::json!({"scheme": sch, "reference": st.reference, "reference_check": st.reference_check}));
-                if let Some(rc) = &st.reference_check {
-                    if !rc.passed {
-                        eprintln!(
-                            "warning: reference check failed for {sch}: |ref(h) - ref(h/2)| = {:e} is not below a tenth of the smallest error {:e}",
-                            rc.difference, rc.min_error
-                        );
-                    }
+    // One study for all schemes: every scheme runs on the same paths and the fine reference
+    // is computed once per path. Results are written (and flushed) as soon as it returns.
+    match a.kind {
+        Kind::Strong => {
+            let mut cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), paths, a.common.seed);
+            cfg.reference_scheme = reference;
+            let st = s.problem.strong(&cfg, &progress)?;
+            report::strong_rows(&mut conv, &st.points)?;
+            report::order_rows(&mut orders, &st.fits)?;
+            extra.push(serde_json::json!({"reference": st.reference, "reference_check": st.reference_check}));
+            if let Some(rc) = &st.reference_check {
+                if !rc.passed {
+                    eprintln!(
+                        "warning: reference check failed: |ref(h) - ref(h/2)| = {:e} is not below a tenth of the smallest error {:e}; \
+                         use a finer reference (--reference) or coarser steps",
+                        rc.difference, rc.min_error
+                    );
                 }
-                strong_pts.extend(st.points);
-                fits.extend(st.fits);
             }
-            Kind::Weak => {
-                let cfg = WeakConfig { schemes: vec![sch], steps: s.steps.clone(), paths, seed: a.common.seed };
-                let st = s.problem.weak(&cfg, &progress)?;
-                report::weak_rows(&mut conv, &st.points)?;
-                report::order_rows(&mut orders, &st.fits)?;
-                weak_pts.extend(st.points);
-                fits.extend(st.fits);
+            strong_pts.extend(st.points);
+            fits.extend(st.fits);
+        }
+        Kind::Weak => {
+            let cfg = WeakConfig { schemes: s.schemes.clone(), steps: s.steps.clone(), paths, seed: a.common.seed };
+            let st = s.problem.weak(&cfg, &progress)?;
+            report::weak_rows(&mut conv, &st.points)?;
+            report::order_rows(&mut orders, &st.fits)?;
+            report::order_rows(&mut orders, &st.diff_fits)?;
+            if let Some(d) = diffs.as_mut() {
+                report::diff_rows(d, &st.diffs)?;
             }
+            weak_pts.extend(st.points);
+            fits.extend(st.fits);
+            fits.extend(st.diff_fits);
         }
     }
     progress.finish();
@@ -266,10 +282,10 @@ fn plan(problem: &dyn Problem, s: &Setup, seed: u64, rel: f64) -> Result<usize> 
 
 fn print_fits(problem: &str, fits: &[study::OrderFit]) {
     println!("{problem}:");
-    println!("  {:<12} {:<10} {:>7} {:>17} {:>9}", "scheme", "target", "order", "95% CI", "expected");
+    println!("  {:<12} {:<16} {:>7} {:>17} {:>9}", "scheme", "target", "order", "95% CI", "expected");
     for f in fits {
         println!(
-            "  {:<12} {:<10} {:>7.3} [{:>6.3}, {:>6.3}] {:>9}",
+            "  {:<12} {:<16} {:>7.3} [{:>6.3}, {:>6.3}] {:>9}",
             f.scheme,
             f.target,
             f.order,
@@ -292,12 +308,14 @@ fn work_precision(a: &WpArgs) -> Result<()> {
     let timing_paths = a.timing_paths.min(a.common.paths);
     let progress = Progress::bar(a.common.paths as u64, "");
     let mut wp = CsvOut::create(out.join("work_precision.csv"), report::WP_HEADER)?;
-    let mut all_pts = Vec::new();
     let mut all_t = Vec::new();
+    let cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), a.common.paths, a.common.seed);
+    let st = s.problem.strong(&cfg, &progress)?;
+    progress.finish();
+    // Timing after the error study, on the calling thread, one scheme at a time; each scheme's
+    // rows are written as soon as it is timed.
     for &sch in &s.schemes {
-        let cfg = StrongConfig::new(vec![sch], s.steps.clone(), a.common.paths, a.common.seed);
-        let st = s.problem.strong(&cfg, &progress)?;
-        progress.phase(1, format!("timing {sch}"));
+        eprintln!("timing {sch} ...");
         let tc = TimingConfig {
             schemes: vec![sch],
             steps: s.steps.clone(),
@@ -308,10 +326,9 @@ fn work_precision(a: &WpArgs) -> Result<()> {
         };
         let t = s.problem.time_runs(&tc)?;
         report::wp_rows(&mut wp, &st.points, &t, timing_paths)?;
-        all_pts.extend(st.points);
         all_t.extend(t);
     }
-    progress.finish();
+    let all_pts = st.points;
     report::plot_wp(&out.join("work_precision.svg"), &format!("work-precision: {}", info.name), &all_pts, &all_t)?;
     let meta = serde_json::json!({
         "command": "work-precision",

@@ -12,7 +12,7 @@ pub mod work_precision;
 
 pub use fit::{OrderFit, plan_paths};
 pub use strong::{ReferenceCheck, StrongConfig, StrongPoint, StrongStudy};
-pub use weak::{ExactWeakPoint, WeakConfig, WeakPoint, WeakStudy};
+pub use weak::{ExactWeakPoint, WeakConfig, WeakDiffPoint, WeakPoint, WeakStudy};
 pub use work_precision::{Timing, TimingConfig};
 
 use crate::brownian::{BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};

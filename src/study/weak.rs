@@ -65,6 +65,28 @@ pub struct WeakPoint {
     pub paths: usize,
 }
 
+/// A coupled difference `Δ_k = E[f(X_{h_k}) − f(X_{h_{k+1}})]` between neighbouring levels
+/// on the same paths (methods.md §3.2 item 2). Its variance is of the order of the strong
+/// error², far below that of either level's estimate, so weak orders are resolved at steps
+/// where the plain bias is lost in Monte-Carlo noise.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WeakDiffPoint {
+    /// Scheme.
+    pub scheme: String,
+    /// Target.
+    pub target: String,
+    /// The coarser step `h_k`.
+    pub h: f64,
+    /// The finer step `h_{k+1}`.
+    pub h_fine: f64,
+    /// Estimate of `Δ_k`.
+    pub diff: f64,
+    /// Its Monte-Carlo standard error.
+    pub se: f64,
+    /// Whether `|Δ_k| > 2 · 1.96 SE` (used in the fit).
+    pub resolved: bool,
+}
+
 /// Result of a weak study.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct WeakStudy {
@@ -74,8 +96,14 @@ pub struct WeakStudy {
     pub config: WeakConfig,
     /// Points.
     pub points: Vec<WeakPoint>,
-    /// Fits per (scheme, target).
+    /// Fits per (scheme, target) of the bias against the exact value.
     pub fits: Vec<OrderFit>,
+    /// Coupled differences between neighbouring levels.
+    pub diffs: Vec<WeakDiffPoint>,
+    /// Fits of `|Δ_k| ≈ C(1 − r^{−p}) h_k^p` per (scheme, target), target suffixed
+    /// `" coupled"`; only when every neighbouring ratio `h_k/h_{k+1}` is the same `r` (then
+    /// the slope of `|Δ_k|` against `h_k` is `p`).
+    pub diff_fits: Vec<OrderFit>,
 }
 
 /// Monte-Carlo weak study.
@@ -132,6 +160,10 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &WeakConfig, progress: &Progress) -
     let vals: Vec<Vec<f64>> = vals.into_iter().collect::<Result<_>>()?;
     let mut points = Vec::new();
     let mut fits = Vec::new();
+    let mut diffs = Vec::new();
+    let mut diff_fits = Vec::new();
+    let ratios: Vec<f64> = steps.windows(2).map(|w| w[1] as f64 / w[0] as f64).collect();
+    let constant_ratio = !ratios.is_empty() && ratios.iter().all(|r| (r - ratios[0]).abs() < 1e-12);
     for (si, &s) in cfg.schemes.iter().enumerate() {
         for (q, t) in targets.iter().enumerate() {
             let mut pts = Vec::new();
@@ -163,6 +195,31 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &WeakConfig, progress: &Progress) -
             let se: Vec<f64> = used.iter().map(|p| p.se).collect();
             fits.push(weak_fit(s, t.name, &h, &e, &se, s.meta().expected_weak(&info.structure)));
             points.extend(pts);
+            let mut dp = Vec::new();
+            for k in 0..nl.saturating_sub(1) {
+                let d: Vec<f64> = vals
+                    .iter()
+                    .map(|v| v[(si * nl + k) * nt + q] - v[(si * nl + k + 1) * nt + q])
+                    .collect();
+                let (mean, se) = if d.iter().all(|x| x.is_finite()) { mean_se(&d) } else { (f64::NAN, f64::NAN) };
+                dp.push(WeakDiffPoint {
+                    scheme: s.to_string(),
+                    target: t.name.to_string(),
+                    h: t_end / steps[k] as f64,
+                    h_fine: t_end / steps[k + 1] as f64,
+                    diff: mean,
+                    se,
+                    resolved: mean.abs() > 2.0 * 1.96 * se,
+                });
+            }
+            if constant_ratio {
+                let used: Vec<&WeakDiffPoint> = dp.iter().filter(|p| p.resolved).collect();
+                let h: Vec<f64> = used.iter().map(|p| p.h).collect();
+                let e: Vec<f64> = used.iter().map(|p| p.diff.abs()).collect();
+                let se: Vec<f64> = used.iter().map(|p| p.se).collect();
+                diff_fits.push(weak_fit(s, &format!("{} coupled", t.name), &h, &e, &se, s.meta().expected_weak(&info.structure)));
+            }
+            diffs.extend(dp);
         }
     }
     Ok(WeakStudy {
@@ -170,6 +227,8 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &WeakConfig, progress: &Progress) -
         config: cfg.clone(),
         points,
         fits,
+        diffs,
+        diff_fits,
     })
 }
 
