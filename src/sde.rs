@@ -97,6 +97,13 @@ pub trait Diffusion: Sync + Sized {
 pub trait AdditiveNoise: Diffusion {
     /// `out += scale · b^j` (column `j` of `B`).
     fn add_column(&self, j: usize, scale: f64, out: &mut [f64]);
+
+    /// `out += scale · B w` (the state is not needed: `B` is constant).
+    fn add_scaled(&self, w: &[f64], scale: f64, out: &mut [f64]) {
+        for (j, &v) in w.iter().enumerate() {
+            self.add_column(j, scale * v, out);
+        }
+    }
 }
 
 /// Diagonal noise: `m = d`, `b^k = b^k(t, x_k)` acting on component `k` only.
@@ -182,9 +189,7 @@ impl Diffusion for ConstantNoise {
         self.col_ptr.len() - 1
     }
     fn apply(&self, _t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
-        for (j, &w) in dw.iter().enumerate() {
-            self.add_column(j, w, out);
-        }
+        self.add_scaled(dw, 1.0, out);
     }
     fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
         scheme::build_additive(model, name)
@@ -196,6 +201,19 @@ impl AdditiveNoise for ConstantNoise {
     fn add_column(&self, j: usize, scale: f64, out: &mut [f64]) {
         for p in self.col_ptr[j]..self.col_ptr[j + 1] {
             out[self.rows[p]] += scale * self.vals[p];
+        }
+    }
+
+    fn add_scaled(&self, w: &[f64], scale: f64, out: &mut [f64]) {
+        if self.rows.len() + 1 == self.col_ptr.len() {
+            // One entry per column (noise on selected components, as for the jet).
+            for ((&r, &v), &wj) in self.rows.iter().zip(&self.vals).zip(w) {
+                out[r] += scale * v * wj;
+            }
+        } else {
+            for (j, &wj) in w.iter().enumerate() {
+                self.add_column(j, scale * wj, out);
+            }
         }
     }
 }

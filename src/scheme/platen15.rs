@@ -194,9 +194,7 @@ where
             x[i] += self.a0[i] * h + self.est[i];
         }
         // Additive noise does not read the state, so BΔW goes straight into x.
-        for (j, &w) in dw.iter().enumerate() {
-            b.add_column(j, w, x);
-        }
+        b.add_scaled(dw, 1.0, x);
     }
     fn error_estimate(&self) -> Option<&[f64]> {
         Some(&self.est)

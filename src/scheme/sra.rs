@@ -69,42 +69,46 @@ where
     fn step(&mut self, model: &M, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]) {
         let tab = self.tab;
         let bm = model.diffusion();
-        let d = x.len();
         // w = BΔZ/h
         self.w.fill(0.0);
-        for (j, &z) in dz.iter().enumerate() {
-            bm.add_column(j, z / h, &mut self.w);
-        }
+        bm.add_scaled(dz, 1.0 / h, &mut self.w);
         model.drift(t, x, &mut self.k[0]);
         for i in 1..tab.stages() {
             self.stage.copy_from_slice(x);
             for j in 0..i {
                 let (aij, bij) = (tab.a[i][j], tab.b[i][j]);
                 if aij != 0.0 {
-                    let kj = &self.k[j];
-                    for q in 0..d {
-                        self.stage[q] += h * aij * kj[q];
+                    for (sq, &k) in self.stage.iter_mut().zip(&self.k[j]) {
+                        *sq += h * aij * k;
                     }
                 }
                 if bij != 0.0 {
-                    for q in 0..d {
-                        self.stage[q] += bij * self.w[q];
+                    for (sq, &w) in self.stage.iter_mut().zip(&self.w) {
+                        *sq += bij * w;
                     }
                 }
             }
             model.drift(t + tab.c[i] * h, &self.stage, &mut self.k[i]);
         }
-        for q in 0..d {
-            let mut s = 0.0;
-            for i in 0..tab.stages() {
-                s += tab.alpha[i] * self.k[i][q];
+        // x += h Σ α_i k_i, estimate e = h(Σ α_i k_i − k_1), accumulated stage by stage so
+        // every loop is a contiguous axpy.
+        for (e, &k0) in self.est.iter_mut().zip(&self.k[0]) {
+            *e = -h * k0;
+        }
+        for i in 0..tab.stages() {
+            let c = h * tab.alpha[i];
+            for (e, &k) in self.est.iter_mut().zip(&self.k[i]) {
+                *e += c * k;
             }
-            self.est[q] = h * (s - self.k[0][q]);
-            x[q] += h * s;
         }
-        for (j, &w) in dw.iter().enumerate() {
-            bm.add_column(j, w, x);
+        for (xq, &e) in x.iter_mut().zip(&self.est) {
+            *xq += e;
         }
+        let k0 = &self.k[0];
+        for (xq, &k) in x.iter_mut().zip(k0) {
+            *xq += h * k;
+        }
+        bm.add_scaled(dw, 1.0, x);
     }
     fn error_estimate(&self) -> Option<&[f64]> {
         Some(&self.est)
