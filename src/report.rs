@@ -184,11 +184,35 @@ pub fn write_json(path: impl AsRef<Path>, value: &serde_json::Value) -> Result<(
     std::fs::write(path, s + "\n").map_err(|e| Error::io(path, e))
 }
 
+/// The git commit of the source tree this binary was built from, with `-dirty` if tracked
+/// files differ from it; `unknown` outside a git checkout. Read at run time from the
+/// crate's source directory (no build script).
+pub fn commit() -> String {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(dir)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(c) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}-dirty") } else { c }
+        }
+        None => "unknown".into(),
+    }
+}
+
 /// Facts about the run for `meta.json`.
 pub fn run_facts(wall_seconds: f64) -> serde_json::Value {
     serde_json::json!({
         "jetsde_version": env!("CARGO_PKG_VERSION"),
-        "commit": env!("JETSDE_COMMIT"),
+        "commit": commit(),
         "wall_seconds": wall_seconds,
         "threads": rayon::current_num_threads(),
         "available_cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),

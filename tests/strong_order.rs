@@ -10,6 +10,15 @@
 //! ≈ 1–3 %, which makes the slope's half-width ≈ 0.02–0.07 over five octaves, inside the
 //! ±0.15 bound with a wide margin (measured; the fitted half-widths are printed).
 //!
+//! Multiple comparisons: the table has ~53 rows. Even if every scheme converged at exactly its
+//! order, ~5 % of 95 % intervals — between two and three rows — would miss it by chance, so
+//! requiring all 53 nominal intervals to hit would make the test fail for most seeds. The
+//! test therefore checks each row's interval at the Bonferroni level `1 − 0.05/K` (K rows;
+//! `z ≈ 3.3` for K = 53), which keeps the family-wise false-alarm rate at 5 %, and separately
+//! requires every reported 95 % interval to be no wider than ±0.15. The nominal 95 %
+//! intervals are printed (and written by `jetsde convergence`); a row whose nominal interval
+//! misses is marked `(outside 95 %)` in the output.
+//!
 //! ODE problems (no noise) have no Monte-Carlo error: their interval is the misfit of a
 //! deterministic, slowly converging sequence and shrinks to zero, so there the claim is
 //! `|p̂ − p| ≤ 0.1` instead (the measured local slopes approach p monotonically).
@@ -18,6 +27,7 @@ use jetsde::catalogue::{self, Problem};
 use jetsde::scheme::SchemeName;
 use jetsde::sde::NoiseKind;
 use jetsde::study::{Progress, StrongConfig};
+use statrs::distribution::{ContinuousCDF, Normal};
 
 fn compatible(p: &dyn Problem) -> Vec<SchemeName> {
     SchemeName::ALL.iter().copied().filter(|s| p.check_scheme(*s).is_ok()).collect()
@@ -25,9 +35,12 @@ fn compatible(p: &dyn Problem) -> Vec<SchemeName> {
 
 #[test]
 fn strong_order_table() {
+    let problems: Vec<_> = catalogue::all().into_iter().filter(|p| p.info().strong_table).collect();
+    let k: usize = problems.iter().map(|p| compatible(&**p).len()).sum();
+    let z = Normal::standard().inverse_cdf(1.0 - 0.05 / (2.0 * k as f64));
     let mut failures = Vec::new();
     let mut rows = 0;
-    for p in catalogue::all() {
+    for p in problems {
         let info = p.info();
         if !info.strong_table {
             continue;
@@ -47,19 +60,21 @@ fn strong_order_table() {
             rows += 1;
             let expected = f.expected.expect("compatible schemes have an expected order");
             let half = 0.5 * (f.ci_high - f.ci_low);
+            let nominal = f.ci_low <= expected && expected <= f.ci_high;
             let ok = if p.noise_kind() == NoiseKind::None {
                 (f.order - expected).abs() <= 0.1
             } else {
-                f.ci_low <= expected && expected <= f.ci_high && half <= 0.15
+                (f.order - expected).abs() <= z * f.se && half <= 0.15
             };
             println!(
-                "{:<14} {:<11} p = {:.3} [{:.3}, {:.3}] expected {}{}",
+                "{:<14} {:<11} p = {:.3} [{:.3}, {:.3}] expected {}{}{}",
                 info.name,
                 f.scheme,
                 f.order,
                 f.ci_low,
                 f.ci_high,
                 expected,
+                if nominal { "" } else { " (outside 95 %)" },
                 if ok { "" } else { "  <-- FAIL" }
             );
             if !ok {

@@ -102,7 +102,7 @@ fn lcm(a: u64, b: u64) -> u64 {
 ///
 /// Each root interval draws `(ΔW, H)` from its key; each node draws the two normals of the
 /// midpoint bridge ([`super::bridge::midpoint`]) from the key
-/// `(trajectory, component, root, level, index)`. A node's value is therefore a pure function
+/// `(trajectory, component, root, (index, level))`. A node's value is therefore a pure function
 /// of the seed and the node: the same seed gives the same path whatever the query order,
 /// any interval is the exact Chen composition of its canonical dyadic nodes, and `ΔZ` is the
 /// time integral of the same `W` at every level.
@@ -123,6 +123,7 @@ pub struct BrownianTree {
     ch: Vec<f64>,
     cidx: Vec<u64>,
     croot: Vec<u64>,
+    crootkey: Vec<u64>,
     cdepth: Vec<u32>,
 }
 
@@ -146,6 +147,7 @@ impl BrownianTree {
             ch: Vec::new(),
             cidx: Vec::new(),
             croot: Vec::new(),
+            crootkey: Vec::new(),
             cdepth: Vec::new(),
         };
         t.set_keys(keys);
@@ -163,7 +165,8 @@ impl BrownianTree {
         let root_len = self.spec.root_len();
         let mut e: u32;
         if self.croot[c] != root {
-            let mut rng = KeyedRng::new(combine(combine(self.keys[c], root), ROOT_FIELD));
+            self.crootkey[c] = combine(self.keys[c], root);
+            let mut rng = KeyedRng::new(combine(self.crootkey[c], ROOT_FIELD));
             let u1 = rng.normal();
             let u2 = rng.normal();
             self.cw[base] = root_len.sqrt() * u1;
@@ -181,7 +184,9 @@ impl BrownianTree {
         while e < depth {
             let j = index >> (depth - e);
             let right = (index >> (depth - e - 1)) & 1 == 1;
-            let mut rng = KeyedRng::new(combine(combine(combine(self.keys[c], root), e as u64 + 1), j));
+            // Node field `(j << 6) | (e + 1)` is unique per node (e + 1 ≤ 61 < 64, j < 2^e) and
+            // never equals ROOT_FIELD = 0.
+            let mut rng = KeyedRng::new(combine(self.crootkey[c], (j << 6) | (e as u64 + 1)));
             let (sz, sn) = self.scales[e as usize];
             let z = sz * rng.normal();
             let n = sn * rng.normal();
@@ -211,6 +216,7 @@ impl BrownianPath for BrownianTree {
         self.ch = vec![0.0; m * self.levels];
         self.cidx = vec![0; m * self.levels];
         self.croot = vec![u64::MAX; m];
+        self.crootkey = vec![0; m];
         self.cdepth = vec![0; m];
     }
 

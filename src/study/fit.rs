@@ -45,11 +45,15 @@ pub struct LineFit {
 
 /// Weighted least squares of `ln e` on `ln h` with weights `1/Var(ln e_k) ≈ (e_k/SE_k)²`.
 ///
-/// The slope's variance is `s²/Σw(x − x̄)²` with the Birge factor `s² = max(1, χ²/(n−2))`:
-/// the known per-level variances when the line fits within them, inflated by the misfit
-/// when it does not (pre-asymptotic curvature, correlated levels). The 95 % half-width uses
-/// Student's t with `n − 2` degrees of freedom. Levels with a non-positive, non-finite error
-/// or standard error are skipped; `None` if fewer than three remain.
+/// The slope's variance is `S²/Σw(x − x̄)²` with the scale factor `S² = max(1, χ²/(n−2))`
+/// (Birge ratio; the Particle Data Group's convention): the known per-level variances when
+/// the line fits within them, inflated by the misfit when it does not (pre-asymptotic
+/// curvature). The 95 % half-width is `1.96 · S · σ_p`; when `S > 1` the scale is itself
+/// estimated from `n − 2` residuals and Student's `t_{0.975, n−2}` replaces 1.96. On data
+/// that follow the model this covers the true slope in ≈ 95–97 % of cases (tested); levels
+/// sharing paths make the per-level errors positively correlated, which the bootstrap over
+/// paths ([`crate::study::strong`]) accounts for. Levels with a non-positive or non-finite
+/// error or standard error are skipped; `None` if fewer than three remain.
 pub fn wls(h: &[f64], e: &[f64], se: &[f64]) -> Option<LineFit> {
     let pts: Vec<(f64, f64, f64)> = h
         .iter()
@@ -77,9 +81,14 @@ pub fn wls(h: &[f64], e: &[f64], se: &[f64]) -> Option<LineFit> {
         .map(|p| p.2 * (p.1 - intercept - slope * p.0).powi(2))
         .sum();
     let dof = (n - 2) as f64;
-    let s2 = (chi2 / dof).max(1.0);
+    let ratio = chi2 / dof;
+    let (s2, q) = if ratio > 1.0 {
+        (ratio, StudentsT::new(0.0, 1.0, dof).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN))
+    } else {
+        (1.0, 1.959963984540054)
+    };
     let se_slope = (s2 / sxx).sqrt();
-    let t = StudentsT::new(0.0, 1.0, dof).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN);
+    let t = q;
     Some(LineFit {
         slope,
         intercept,
