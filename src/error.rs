@@ -54,6 +54,13 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A scene file is malformed or a value is out of range.
+    #[error("scene `{file}`: {key}: {reason}")]
+    Scene {
+        file: String,
+        key: String,
+        reason: String,
+    },
     /// Writing a figure failed.
     #[error("plotting `{path}` failed: {reason}")]
     Plot { path: String, reason: String },

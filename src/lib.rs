@@ -20,6 +20,7 @@ pub mod catalogue;
 pub mod cli;
 pub mod control;
 pub mod error;
+pub mod jet;
 pub mod observe;
 pub mod plot;
 pub mod report;

@@ -1,0 +1,1 @@
+//! Coulomb sum (placeholder, being written).

@@ -1,0 +1,9 @@
+//! The electrospinning jet model (Lauricella, Pisignano & Succi 2016), as JETSPIN computes it
+//! (`../shared/spec/model.md`).
+//!
+//! Status: parameters, conventions and scene files ([`params`], [`scene`]) and the Coulomb
+//! kernel ([`coulomb`]) are in place; the drift, the events and the legacy scheme follow.
+
+pub mod coulomb;
+pub mod params;
+pub mod scene;

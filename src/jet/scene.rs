@@ -1,0 +1,478 @@
+//! Scene files: one versioned TOML file per physical setup.
+//!
+//! A force table present means the term exists; absent means it is never constructed nor
+//! evaluated. All values are SI, with the unit in the key name (`viscosity_pa_s`). Loading
+//! validates every value and reports errors naming the file, the key, the value and what
+//! would be valid; unknown keys are errors (a typo never silently drops a term).
+//!
+//! ```toml
+//! version = 1
+//! name = "paper-case-2"
+//! conventions = "jetspin-1.20"          # or "jetspin-1.21", "physical"
+//!
+//! [jet]
+//! nozzle_radius_m = 5e-5
+//! segment_length_m = 2e-4
+//! density_kg_m3 = 839.253525
+//! charge_density_c_m3 = 14.67682
+//! viscosity_pa_s = 2.0
+//! elastic_modulus_pa = 5000.0
+//! surface_tension_n_m = 0.021133
+//! nozzle_velocity_m_s = 2.82942121e-3
+//!
+//! [setup]
+//! collector_distance_m = 0.16
+//!
+//! [air]
+//! density_kg_m3 = 1.21
+//! kinematic_viscosity_m2_s = 1.511e-5
+//! velocity_m_s = -10.0
+//!
+//! [perturbation]
+//! frequency_rad_s = 1e4
+//! amplitude_m = 1e-5
+//!
+//! [forces.gravity]
+//! g_m_s2 = 9.80665
+//! [forces.field]
+//! potential_v = 9000.0
+//! [forces.coulomb]
+//! [forces.viscoelastic]
+//! [forces.surface_tension]
+//! [forces.drag]
+//! [forces.lift]
+//! [forces.noise]
+//! jetspin_amplitude = 1.0            # D_v = amplitude·γ in CGS numbers (the paper's rule)
+//!
+//! [events]
+//! insertion = true
+//! collector = true
+//!
+//! [run]
+//! dt_s = 1e-8
+//! until = "first-hit"                # or a time in seconds, e.g. 0.02
+//! seed = 317
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use super::params::{Air, Conventions, CoulombLaw, DragLaw, LaunchVelocity, LiftLength, Material, NozzleVelocity, TensionOnly};
+use crate::error::{Error, Result};
+
+/// Scene file format version understood by this build.
+pub const SCENE_VERSION: u32 = 1;
+
+/// The `[jet]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JetTable {
+    /// `a₀` (m).
+    pub nozzle_radius_m: f64,
+    /// `l_step` (m).
+    pub segment_length_m: f64,
+    /// ρ (kg/m³).
+    pub density_kg_m3: f64,
+    /// ρ_q (C/m³).
+    pub charge_density_c_m3: f64,
+    /// μ (Pa s).
+    pub viscosity_pa_s: f64,
+    /// G (Pa).
+    pub elastic_modulus_pa: f64,
+    /// α (N/m).
+    pub surface_tension_n_m: f64,
+    /// `v_s` (m/s).
+    pub nozzle_velocity_m_s: f64,
+    /// σ₀ (Pa).
+    #[serde(default)]
+    pub nozzle_stress_pa: f64,
+}
+
+/// The `[setup]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetupTable {
+    /// Nozzle–collector distance `h` (m); the collector is the plane `x = h`.
+    pub collector_distance_m: f64,
+}
+
+/// The `[air]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AirTable {
+    /// ρ_a (kg/m³).
+    pub density_kg_m3: f64,
+    /// ν_a (m²/s).
+    pub kinematic_viscosity_m2_s: f64,
+    /// Gas velocity along +x (m/s); negative is a counterflow.
+    #[serde(default)]
+    pub velocity_m_s: f64,
+}
+
+/// The `[perturbation]` table: the nozzle point circles with `A(cos(ωt+φ), sin(ωt+φ))` in
+/// (y, z).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerturbationTable {
+    /// ω (rad/s).
+    pub frequency_rad_s: f64,
+    /// A (m).
+    pub amplitude_m: f64,
+    /// φ (rad); drawn from the seed when absent (and reported).
+    pub phase_rad: Option<f64>,
+}
+
+/// `[forces.gravity]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravityTable {
+    /// g along +x (nozzle above the collector), m/s².
+    #[serde(default = "default_g")]
+    pub g_m_s2: f64,
+}
+
+fn default_g() -> f64 {
+    9.80665
+}
+
+/// `[forces.field]`: uniform field `V₀/h` along +x.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FieldTable {
+    /// Nozzle–collector potential difference V₀ (V).
+    pub potential_v: f64,
+}
+
+/// `[forces.coulomb]`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoulombTable {}
+
+/// Stress constitutive law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StressModel {
+    /// Maxwell: `σ' = G l'/l − σ/τ`.
+    #[default]
+    Maxwell,
+    /// Kelvin–Voigt: `σ = G ε + μ ε'` (model.md §4.6; needs the accelerations).
+    KelvinVoigt,
+}
+
+/// `[forces.viscoelastic]`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViscoelasticTable {
+    /// Constitutive law.
+    #[serde(default)]
+    pub model: StressModel,
+}
+
+/// `[forces.surface_tension]`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceTensionTable {}
+
+/// `[forces.drag]` (needs `[air]`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragTable {}
+
+/// `[forces.lift]` (needs `[air]`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiftTable {}
+
+/// `[forces.noise]`: additive random force `dv ⊃ √(2 D_v m*/m_k) dW`. Exactly one of the
+/// keys: an explicit intensity, or JETSPIN's rule `D_v = amplitude · γ` (numerically, in
+/// CGS units), which needs `[air]`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseTable {
+    /// D_v (m² s⁻³).
+    pub intensity_m2_s3: Option<f64>,
+    /// JETSPIN's `amplitude` keyword.
+    pub jetspin_amplitude: Option<f64>,
+}
+
+/// The `[forces]` table: present sub-tables are the terms that exist.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForcesTable {
+    /// Gravity.
+    pub gravity: Option<GravityTable>,
+    /// External field.
+    pub field: Option<FieldTable>,
+    /// Coulomb repulsion (direct sum, nozzle charge included).
+    pub coulomb: Option<CoulombTable>,
+    /// Viscoelastic stress.
+    pub viscoelastic: Option<ViscoelasticTable>,
+    /// Surface tension.
+    pub surface_tension: Option<SurfaceTensionTable>,
+    /// Air drag.
+    pub drag: Option<DragTable>,
+    /// Lift.
+    pub lift: Option<LiftTable>,
+    /// Random force.
+    pub noise: Option<NoiseTable>,
+}
+
+/// The `[events]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventsTable {
+    /// Insert beads at the nozzle (model.md §4.8).
+    #[serde(default = "yes")]
+    pub insertion: bool,
+    /// Freeze beads at the collector and remove them (model.md §4.7).
+    #[serde(default = "yes")]
+    pub collector: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for EventsTable {
+    fn default() -> Self {
+        EventsTable {
+            insertion: true,
+            collector: true,
+        }
+    }
+}
+
+/// Explicit overrides of single conventions on top of the named set.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConventionOverrides {
+    /// Coulomb law.
+    pub coulomb: Option<CoulombLaw>,
+    /// Drag law.
+    pub drag: Option<DragLaw>,
+    /// Tension-only stress.
+    pub tension_only: Option<TensionOnly>,
+    /// Lift length factor.
+    pub lift_length: Option<LiftLength>,
+    /// Launch velocity.
+    pub launch: Option<LaunchVelocity>,
+    /// Nozzle velocity.
+    pub nozzle_velocity: Option<NozzleVelocity>,
+}
+
+/// End condition of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Until {
+    /// A keyword: `"first-hit"`.
+    Keyword(String),
+    /// An end time (s).
+    Time(f64),
+}
+
+/// The `[run]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunTable {
+    /// Time step (s).
+    pub dt_s: f64,
+    /// End condition.
+    pub until: Until,
+    /// Seed.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Scheme name.
+    pub scheme: Option<String>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// A parsed scene file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Format version (must be [`SCENE_VERSION`]).
+    pub version: u32,
+    /// Scene name.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Named convention set.
+    pub conventions: String,
+    /// Overrides of single conventions.
+    #[serde(default)]
+    pub convention_overrides: ConventionOverrides,
+    /// Material.
+    pub jet: JetTable,
+    /// Geometry.
+    pub setup: SetupTable,
+    /// Air, if any.
+    pub air: Option<AirTable>,
+    /// Nozzle perturbation, if any.
+    pub perturbation: Option<PerturbationTable>,
+    /// Force terms.
+    #[serde(default)]
+    pub forces: ForcesTable,
+    /// Events.
+    #[serde(default)]
+    pub events: EventsTable,
+    /// Run defaults.
+    pub run: Option<RunTable>,
+}
+
+/// A validated scene, ready to build a model from.
+#[derive(Debug, Clone, Serialize)]
+pub struct Scene {
+    /// The file it came from (for messages).
+    pub file: String,
+    /// Parsed content.
+    pub spec: SceneFile,
+    /// Conventions after overrides.
+    pub conventions: Conventions,
+    /// Material in SI.
+    pub material: Material,
+    /// Air in SI.
+    pub air: Option<Air>,
+}
+
+impl Scene {
+    /// Read and validate a scene file.
+    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parse and validate scene text; `file` names it in messages.
+    pub fn parse(text: &str, file: &str) -> Result<Self> {
+        let spec: SceneFile = toml::from_str(text).map_err(|e| Error::Scene {
+            file: file.to_string(),
+            key: e.span().map(|s| format!("at byte {}..{}", s.start, s.end)).unwrap_or_else(|| "parse".into()),
+            reason: e.message().to_string(),
+        })?;
+        let err = |key: &str, value: String, reason: &str| Error::Scene {
+            file: file.to_string(),
+            key: key.to_string(),
+            reason: format!("value {value}: {reason}"),
+        };
+        if spec.version != SCENE_VERSION {
+            return Err(err("version", spec.version.to_string(), &format!("this build reads version {SCENE_VERSION}")));
+        }
+        let mut conv = Conventions::named(&spec.conventions).ok_or_else(|| {
+            err("conventions", format!("\"{}\"", spec.conventions), &format!("valid: {}", Conventions::NAMES.join(", ")))
+        })?;
+        let o = &spec.convention_overrides;
+        if let Some(v) = o.coulomb { conv.coulomb = v; }
+        if let Some(v) = o.drag { conv.drag = v; }
+        if let Some(v) = o.tension_only { conv.tension_only = v; }
+        if let Some(v) = o.lift_length { conv.lift_length = v; }
+        if let Some(v) = o.launch { conv.launch = v; }
+        if let Some(v) = o.nozzle_velocity { conv.nozzle_velocity = v; }
+
+        let positive = |key: &str, v: f64| -> Result<()> {
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be a positive finite number")) }
+        };
+        let finite = |key: &str, v: f64| -> Result<()> {
+            if v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be finite")) }
+        };
+        let nonneg = |key: &str, v: f64| -> Result<()> {
+            if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be zero or positive")) }
+        };
+        let j = &spec.jet;
+        positive("jet.nozzle_radius_m", j.nozzle_radius_m)?;
+        positive("jet.segment_length_m", j.segment_length_m)?;
+        positive("jet.density_kg_m3", j.density_kg_m3)?;
+        nonneg("jet.charge_density_c_m3", j.charge_density_c_m3)?;
+        positive("jet.viscosity_pa_s", j.viscosity_pa_s)?;
+        positive("jet.elastic_modulus_pa", j.elastic_modulus_pa)?;
+        nonneg("jet.surface_tension_n_m", j.surface_tension_n_m)?;
+        finite("jet.nozzle_velocity_m_s", j.nozzle_velocity_m_s)?;
+        finite("jet.nozzle_stress_pa", j.nozzle_stress_pa)?;
+        if j.segment_length_m < j.nozzle_radius_m {
+            return Err(err(
+                "jet.segment_length_m",
+                j.segment_length_m.to_string(),
+                &format!("must be at least the nozzle radius {} m (JETSPIN refuses l_step < a0)", j.nozzle_radius_m),
+            ));
+        }
+        positive("setup.collector_distance_m", spec.setup.collector_distance_m)?;
+        if spec.setup.collector_distance_m <= 2.0 * j.segment_length_m {
+            return Err(err("setup.collector_distance_m", spec.setup.collector_distance_m.to_string(), "must exceed two segment lengths"));
+        }
+        if let Some(a) = &spec.air {
+            nonneg("air.density_kg_m3", a.density_kg_m3)?;
+            positive("air.kinematic_viscosity_m2_s", a.kinematic_viscosity_m2_s)?;
+            finite("air.velocity_m_s", a.velocity_m_s)?;
+        }
+        if let Some(p) = &spec.perturbation {
+            nonneg("perturbation.frequency_rad_s", p.frequency_rad_s)?;
+            nonneg("perturbation.amplitude_m", p.amplitude_m)?;
+            if let Some(ph) = p.phase_rad {
+                finite("perturbation.phase_rad", ph)?;
+            }
+        }
+        let f = &spec.forces;
+        if let Some(g) = &f.gravity {
+            finite("forces.gravity.g_m_s2", g.g_m_s2)?;
+        }
+        if let Some(e) = &f.field {
+            finite("forces.field.potential_v", e.potential_v)?;
+        }
+        for (present, key) in [(f.drag.is_some(), "forces.drag"), (f.lift.is_some(), "forces.lift")] {
+            if present && spec.air.is_none() {
+                return Err(err(key, "present".into(), "needs an [air] table (density, kinematic viscosity, velocity)"));
+            }
+        }
+        if let Some(n) = &f.noise {
+            match (n.intensity_m2_s3, n.jetspin_amplitude) {
+                (Some(d), None) => nonneg("forces.noise.intensity_m2_s3", d)?,
+                (None, Some(a)) => {
+                    nonneg("forces.noise.jetspin_amplitude", a)?;
+                    if spec.air.is_none() {
+                        return Err(err("forces.noise.jetspin_amplitude", a.to_string(), "JETSPIN's rule D_v = amplitude·γ needs an [air] table for γ; give intensity_m2_s3 instead"));
+                    }
+                }
+                _ => {
+                    return Err(err(
+                        "forces.noise",
+                        "{...}".into(),
+                        "give exactly one of intensity_m2_s3 (D_v in m² s⁻³) or jetspin_amplitude",
+                    ))
+                }
+            }
+        }
+        if let Some(r) = &spec.run {
+            positive("run.dt_s", r.dt_s)?;
+            match &r.until {
+                Until::Keyword(k) if k == "first-hit" => {}
+                Until::Keyword(k) => return Err(err("run.until", format!("\"{k}\""), "valid: \"first-hit\" or an end time in seconds")),
+                Until::Time(t) => positive("run.until", *t)?,
+            }
+        }
+        let material = Material {
+            nozzle_radius: j.nozzle_radius_m,
+            segment_length: j.segment_length_m,
+            density: j.density_kg_m3,
+            charge_density: j.charge_density_c_m3,
+            viscosity: j.viscosity_pa_s,
+            elastic_modulus: j.elastic_modulus_pa,
+            surface_tension: j.surface_tension_n_m,
+            nozzle_velocity: j.nozzle_velocity_m_s,
+            nozzle_stress: j.nozzle_stress_pa,
+        };
+        let air = spec.air.as_ref().map(|a| Air {
+            density: a.density_kg_m3,
+            kinematic_viscosity: a.kinematic_viscosity_m2_s,
+            velocity: a.velocity_m_s,
+        });
+        Ok(Scene {
+            file: file.to_string(),
+            spec,
+            conventions: conv,
+            material,
+            air,
+        })
+    }
+}
