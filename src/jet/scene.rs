@@ -216,6 +216,15 @@ pub struct ForcesTable {
     pub noise: Option<NoiseTable>,
 }
 
+/// `[imposed_stretch]`: a single segment whose length is prescribed,
+/// `l(t) = l_step · exp(ε̇ t)` (the Maxwell-element test T7(a)); only σ is integrated.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImposedStretchTable {
+    /// Strain rate ε̇ (1/s).
+    pub strain_rate_s: f64,
+}
+
 /// The `[events]` table.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -312,6 +321,8 @@ pub struct SceneFile {
     pub air: Option<AirTable>,
     /// Nozzle perturbation, if any.
     pub perturbation: Option<PerturbationTable>,
+    /// Prescribed stretch of a single element, if any.
+    pub imposed_stretch: Option<ImposedStretchTable>,
     /// Force terms.
     #[serde(default)]
     pub forces: ForcesTable,
@@ -411,6 +422,16 @@ impl Scene {
             nonneg("perturbation.amplitude_m", p.amplitude_m)?;
             if let Some(ph) = p.phase_rad {
                 finite("perturbation.phase_rad", ph)?;
+            }
+        }
+        if let Some(st) = &spec.imposed_stretch {
+            finite("imposed_stretch.strain_rate_s", st.strain_rate_s)?;
+            if spec.events.insertion || spec.events.collector {
+                return Err(err(
+                    "imposed_stretch",
+                    "present".into(),
+                    "a prescribed single element needs [events] insertion = false and collector = false",
+                ));
             }
         }
         let f = &spec.forces;
