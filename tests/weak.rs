@@ -65,22 +65,31 @@ fn monte_carlo_matches_exact_recursion() {
     }
 }
 
-/// EM's weak order 1 on GBM (λ = 2, μ = 0.1). With λh up to 1/16 the bias
-/// `e^λ − (1 + λh)^{1/h}` is still pre-asymptotic (local slopes ≈ 0.94), and at smaller h
-/// the plain bias sinks into the MC noise; the coupled differences between neighbouring
-/// levels on the same paths have a standard error of the order of the strong error over √M
-/// (≈ 1e-4 here against differences ≥ 4e-3), so h = 1/256 … 1/4096 is resolved with 4000
-/// paths. Claim: the coupled fit's 95 % CI contains 1 and is no wider than ±0.15; and the plain
-/// bias at the coarse levels is resolved (|bias| > 2 half-widths) with the right sign.
+/// EM's weak order 1 on GBM (λ = 2, μ = 0.1). EM's mean is exactly `(1 + λh)^{1/h}`, so the
+/// coupled differences between neighbouring levels on the same paths have the exact values
+/// `(1 + λh_k)^{n_k} − (1 + λh_{k+1})^{n_{k+1}}`; their Monte-Carlo standard error is of the
+/// order of the strong error over √M (≈ 1e-4 here against differences ≥ 4e-3), so
+/// h = 1/256 … 1/4096 is resolved with 4000 paths. Claims: every coupled difference matches its
+/// exact value within 4.5 standard errors; the fitted order is within 0.03 of 1 (the exact
+/// differences have local slopes 1 − O(λh), 0.99 at these steps, so a CI around the estimate
+/// need not contain exactly 1); and the plain bias at coarse levels is resolved with the right
+/// sign.
 #[test]
 fn em_weak_order_one_on_gbm() {
     let p = catalogue::problem("gbm-weak").unwrap();
-    let cfg = WeakConfig { schemes: vec![SchemeName::Em], steps: vec![256, 512, 1024, 2048, 4096], paths: 4000, seed: 4 };
+    let steps = vec![256u64, 512, 1024, 2048, 4096];
+    let cfg = WeakConfig { schemes: vec![SchemeName::Em], steps: steps.clone(), paths: 4000, seed: 4 };
     let st = p.weak(&cfg, &Progress::hidden()).unwrap();
+    let mean = |n: u64| (1.0 + 2.0 / n as f64).powi(n as i32);
+    for d in st.diffs.iter().filter(|d| d.target == "E[X]") {
+        let (nk, nf) = ((1.0 / d.h).round() as u64, (1.0 / d.h_fine).round() as u64);
+        let exact = mean(nk) - mean(nf);
+        assert!((d.diff - exact).abs() <= 4.5 * d.se, "h = {}: {} ± {} vs exact {exact}", d.h, d.diff, d.se);
+    }
     let f = st.diff_fits.iter().find(|f| f.target == "E[X] coupled").unwrap();
     println!("{f:?}");
     assert_eq!(f.h_used.len(), 4, "every coupled difference is resolved");
-    assert!(f.ci_low <= 1.0 && 1.0 <= f.ci_high && f.ci_high - f.ci_low <= 0.3, "{f:?}");
+    assert!((f.order - 1.0).abs() <= 0.03 && f.ci_high - f.ci_low <= 0.3, "{f:?}");
     let coarse = WeakConfig { schemes: vec![SchemeName::Em], steps: vec![8, 16], paths: 4000, seed: 4 };
     let st = p.weak(&coarse, &Progress::hidden()).unwrap();
     for q in st.points.iter().filter(|q| q.target == "E[X]") {

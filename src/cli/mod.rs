@@ -44,6 +44,37 @@ enum Command {
     ///
     /// Writes DIR/work_precision.csv, DIR/work_precision.svg and DIR/meta.json.
     WorkPrecision(WpArgs),
+    /// Run one jet trajectory of a scene (see experiments/scenes/).
+    ///
+    /// Writes DIR/timeseries.csv (flushed as the run goes), DIR/result.json (first hit, final
+    /// observables, nozzle phase) and DIR/meta.json.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Scheme: legacy-jetspin, heun, em, milstein, platen15, sra1, sra3, heun-weak2.
+        #[arg(long)]
+        scheme: Option<String>,
+        /// Time step in seconds (default: the scene's run.dt_s).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// first-hit, or an end time in seconds (default: the scene's run.until).
+        #[arg(long)]
+        until: Option<String>,
+        /// Seed (default: the scene's run.seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Time-series interval in seconds.
+        #[arg(long, default_value_t = 1e-4)]
+        print_every: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Inspect scene files.
+    Scene {
+        #[command(subcommand)]
+        action: SceneCmd,
+    },
     /// The showcase study that `jetsde` with no arguments runs.
     Showcase {
         /// Output directory.
@@ -55,6 +86,15 @@ enum Command {
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum SceneCmd {
+    /// Print a scene's parameters, derived quantities, conventions and terms.
+    Show {
+        /// Scene file.
+        scene: PathBuf,
     },
 }
 
@@ -136,6 +176,10 @@ pub fn main() -> std::process::ExitCode {
         }
         Some(Command::Convergence(a)) => convergence(&a).map(|_| ()),
         Some(Command::WorkPrecision(a)) => work_precision(&a),
+        Some(Command::Run { scene, scheme, dt, until, seed, print_every, out }) => {
+            run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &out)
+        }
+        Some(Command::Scene { action: SceneCmd::Show { scene } }) => scene_show(&scene),
     };
     match res {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -422,5 +466,109 @@ fn showcase(out: &Path, paths: usize, seed: u64) -> Result<()> {
         convergence(&a)?;
     }
     println!("figures: {}/*/convergence.svg", out.display());
+    Ok(())
+}
+
+fn run_scene(
+    scene: &Path,
+    scheme: Option<&str>,
+    dt: Option<f64>,
+    until: Option<&str>,
+    seed: Option<u64>,
+    print_every: f64,
+    out: &Path,
+) -> Result<()> {
+    use crate::jet::{run, scene::Scene};
+    let start = Instant::now();
+    let sc = Scene::load(scene)?;
+    let mut cfg = run::RunConfig::from_scene(&sc, scheme, dt, until, seed)?;
+    if !(print_every > 0.0) {
+        return Err(Error::invalid("--print-every", print_every, "must be a positive time in seconds"));
+    }
+    cfg.print_every = print_every;
+    make_dir(out)?;
+    let end = match cfg.stop {
+        run::Stop::FirstHit { max_time } => max_time,
+        run::Stop::Time(t) => t,
+    };
+    let pb = Progress::bar((end / print_every).round() as u64, format!("{} ({})", sc.spec.name, cfg.scheme.name()));
+    let res = run::run(&sc, &cfg, Some(out), &|_t| pb.inc(1));
+    pb.finish();
+    let res = res?;
+    let meta = serde_json::json!({
+        "command": "run",
+        "scene": scene.display().to_string(),
+        "scene_name": sc.spec.name,
+        "conventions": sc.conventions,
+        "scheme": cfg.scheme.name(),
+        "dt": cfg.dt,
+        "seed": cfg.seed,
+        "nozzle_phase_rad": res.phase,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(out.join("meta.json"), &meta)?;
+    report::write_json(out.join("result.json"), &serde_json::to_value(&res).expect("serialisable"))?;
+    match &res.first_hit {
+        Some(f) => println!(
+            "{}: t_first = {:.6e} s, v_jet = {:.3} m/s, lambda = {:.4} m, tortuosity = {:.3}; {} steps",
+            sc.spec.name, f.t_first, f.v_jet, f.lambda, f.tortuosity, res.steps
+        ),
+        None => println!(
+            "{}: t = {:.4e} s, n = {}, lambda = {:.4} m; {} steps",
+            sc.spec.name, res.last.t, res.last.n, res.last.lambda, res.steps
+        ),
+    }
+    Ok(())
+}
+
+fn scene_show(scene: &Path) -> Result<()> {
+    use crate::jet::{params::Derived, scene::Scene};
+    let sc = Scene::load(scene)?;
+    let d = Derived::new(&sc.material, sc.air.as_ref());
+    let m = &sc.material;
+    println!("scene {} ({}), conventions {}", sc.spec.name, scene.display(), sc.spec.conventions);
+    println!("  conventions: {:?}", sc.conventions);
+    println!("derived quantities (SI):");
+    println!("  bead volume V* = {:.6e} m^3, mass m* = {:.6e} kg, charge q* = {:.6e} C", d.volume, d.mass, d.charge);
+    println!("  relaxation time tau = mu/G = {:.6e} s; length unit L0 = {:.6e} m", d.tau, d.length_unit);
+    if sc.air.is_some() {
+        println!("  drag coefficient c_D = {:.6e} (SI), gamma = c_D/m* = {:.6e} m^-1.095 s^-0.81", d.drag_coefficient, d.gamma);
+        println!("  JETSPIN noise rule D_v = gamma (CGS numbers) = {:.6e} m^2 s^-3", d.jetspin_noise_intensity(1.0));
+    }
+    let f = &sc.spec.forces;
+    let present = [
+        ("gravity", f.gravity.is_some()),
+        ("field", f.field.is_some()),
+        ("coulomb", f.coulomb.is_some()),
+        ("viscoelastic", f.viscoelastic.is_some()),
+        ("surface_tension", f.surface_tension.is_some()),
+        ("drag", f.drag.is_some()),
+        ("lift", f.lift.is_some()),
+        ("noise", f.noise.is_some()),
+    ];
+    println!("terms: {}", present.iter().filter(|p| p.1).map(|p| p.0).collect::<Vec<_>>().join(", "));
+    // Nondimensional groups in JETSPIN's scaling (model.md §4.2), computed in SI.
+    let t0 = d.tau;
+    let l0 = d.length_unit;
+    let g = m.elastic_modulus;
+    let ke = crate::jet::params::COULOMB_K;
+    println!("nondimensional groups (JETSPIN scaling: t0 = mu/G, L0, m*, q*):");
+    println!("  Q    = k q*^2 mu^2 / (L0^3 m* G^2) = {:.6}", ke * d.charge * d.charge * m.viscosity.powi(2) / (l0.powi(3) * d.mass * g * g));
+    if let Some(e) = &f.field {
+        println!("  Phi  = q* V0 mu^2 / (h L0 m* G^2) = {:.6}", d.charge * e.potential_v * m.viscosity.powi(2) / (sc.spec.setup.collector_distance_m * l0 * d.mass * g * g));
+    }
+    println!("  Fve  = L0 mu^2 / (m* G) = {:.6}", l0 * m.viscosity.powi(2) / (d.mass * g));
+    println!("  A    = alpha mu^2 / (m* G^2) = {:.6}", m.surface_tension * m.viscosity.powi(2) / (d.mass * g * g));
+    if let Some(gr) = &f.gravity {
+        println!("  Fg   = g t0^2 / L0 = {:.6e}", gr.g_m_s2 * t0 * t0 / l0);
+    }
+    if let Some(p) = &sc.spec.perturbation {
+        println!("  Ks   = omega t0 = {:.6}", p.frequency_rad_s * t0);
+    }
+    println!("  H    = h / L0 = {:.6}; Lstep = l_step / L0 = {:.6}", sc.spec.setup.collector_distance_m / l0, m.segment_length / l0);
+    if let Some(a) = &sc.air {
+        println!("  Gamma = c_D t0 L0^0.905 (L0/t0)^0.19 / m* = {:.6e}", d.drag_coefficient * t0 * l0.powf(0.905) * (l0 / t0).powf(0.19) / d.mass);
+        println!("  Lambda = rho_a L0^3 / m* = {:.6e}", a.density * l0.powi(3) / d.mass);
+    }
     Ok(())
 }

@@ -5,5 +5,8 @@
 //! kernel ([`coulomb`]) are in place; the drift, the events and the legacy scheme follow.
 
 pub mod coulomb;
+pub mod legacy;
+pub mod model;
 pub mod params;
+pub mod run;
 pub mod scene;

@@ -1,0 +1,147 @@
+//! JETSPIN's own integrator (`integrator 4`, subroutine `platen`), as the named scheme
+//! `legacy-jetspin`, so the paper can be reproduced the paper's way (model.md §4.9 item 4;
+//! methods.md §1.4.5).
+//!
+//! # Update
+//! With `f⁰ = a(t_n, y_n)` and the per-component noise `b`:
+//! - supporting values `Υ_±`: `r = r_n + h v_n`, `σ = σ_n + h σ̇_n`, `v = v_n + h f⁰_v ± b√h`
+//!   (every velocity component of every bead moves by the same `±b√h`: one group);
+//! - `a_± = a(t_n + h, Υ_±)`;
+//! - `v_{n+1} = v_n + bΔW + (a_{+,v} − a_{−,v}) ΔZ/(2√h) + (h/4)(a_{+,v} + 2f⁰_v + a_{−,v})`;
+//! - `r_{n+1} = r_n + (h/2)(v_n + v_{n+1})` (trapezoid with the new velocity, no `bΔZ`);
+//! - `σ_{n+1} = σ_n + (h/2)(σ̇(y_n) + σ̇(r_{n+1}, v_{n+1}, σ_n + h σ̇_n))`.
+//!
+//! # Orders
+//! Strong 1 (the position update misses `b hH`, standard deviation `b h^{3/2}/√12` per step);
+//! weak 1 in general (the ΔZ term and the one-group second difference are attached to the
+//! wrong components when tangents are not axis-aligned); methods.md §1.4.5 measured slope 1.00
+//! on T11. Deterministically it is a second-order Runge–Kutta method.
+//!
+//! # Cost
+//! Three full drift evaluations plus one stress-rate evaluation (no Coulomb) per step.
+//!
+//! # Requirements
+//! The jet model (its state layout `[r | v | σ]`).
+//!
+//! # Stability
+//! RK2-like, about `(−2, 0)` on the real axis; the explicit limit on the paper's jet is
+//! ≈ 2·10⁻⁵ s (methods.md §0.3).
+//!
+//! # Reference
+//! JETSPIN `integrator_mod.f90`, subroutine `platen` (v1.20); Kloeden & Platen §11.2.
+
+use super::model::JetModel;
+use crate::scheme::{Scheme, SchemeMeta};
+use crate::sde::{NoiseKind, Sde};
+
+/// Metadata.
+pub static META: SchemeMeta = SchemeMeta {
+    name: "legacy-jetspin",
+    title: "JETSPIN's Platen-on-velocities scheme",
+    strong_additive: Some(1.0),
+    strong_additive_linear: Some(1.0),
+    strong_diagonal: None,
+    strong_general: None,
+    weak_additive: Some(1.0),
+    weak_diagonal: None,
+    weak_general: None,
+    ode_order: 2.0,
+    drift_evals: "3 (+ a stress-rate evaluation)",
+    needs_dz: true,
+    embedded_estimate: false,
+    noise: &[NoiseKind::None, NoiseKind::Additive],
+    reference: "JETSPIN v1.20 integrator_mod.f90 (platen)",
+};
+
+/// Cache of the legacy step for a jet of `N` beads.
+#[derive(Debug, Clone)]
+pub struct LegacyJetspin {
+    f0: Vec<f64>,
+    ap: Vec<f64>,
+    am: Vec<f64>,
+    y: Vec<f64>,
+    b: Vec<f64>,
+    srate: Vec<f64>,
+}
+
+impl LegacyJetspin {
+    /// Cache for `model` at its current size.
+    pub fn new(model: &JetModel) -> Self {
+        let d = model.dim();
+        LegacyJetspin {
+            f0: vec![0.0; d],
+            ap: vec![0.0; d],
+            am: vec![0.0; d],
+            y: vec![0.0; d],
+            b: vec![0.0; d],
+            srate: vec![0.0; model.n()],
+        }
+    }
+}
+
+impl Scheme<JetModel> for LegacyJetspin {
+    fn meta(&self) -> &'static SchemeMeta {
+        &META
+    }
+    fn drift_evals_per_step(&self) -> usize {
+        3
+    }
+    fn step(&mut self, model: &JetModel, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]) {
+        use crate::sde::Diffusion;
+        let n = model.n();
+        let (rv, sv) = (3 * n, 6 * n);
+        // Per-component noise b on the velocity rows (zero for frozen beads and without noise).
+        self.b.fill(0.0);
+        let noise = model.diffusion();
+        for j in 0..noise.noise_dim() {
+            for (row, val) in noise.column(j) {
+                self.b[row] = val;
+            }
+        }
+        model.drift(t, x, &mut self.f0);
+        let sh = h.sqrt();
+        for sign in [1.0, -1.0] {
+            for i in 0..rv {
+                self.y[i] = x[i] + h * self.f0[i];
+            }
+            for i in rv..sv {
+                self.y[i] = x[i] + h * self.f0[i] + sign * self.b[i] * sh;
+            }
+            for i in sv..x.len() {
+                self.y[i] = x[i] + h * self.f0[i];
+            }
+            let out = if sign > 0.0 { &mut self.ap } else { &mut self.am };
+            model.drift(t + h, &self.y, out);
+        }
+        // Velocities, then positions by the trapezoid with the new velocity; dw/dz column j
+        // drives row 3n + j. Frozen beads keep their state (their stored velocity is the
+        // impact velocity, which must not move them).
+        for k in 0..n {
+            if model.beads.frozen[k] {
+                continue;
+            }
+            for c in 0..3 {
+                let j = 3 * k + c;
+                let i = rv + j;
+                let (w, z) = if dw.is_empty() { (0.0, 0.0) } else { (dw[j], dz[j]) };
+                let vn = x[i];
+                let vnew = vn
+                    + self.b[i] * w
+                    + (self.ap[i] - self.am[i]) * z / (2.0 * sh)
+                    + 0.25 * h * (self.ap[i] + 2.0 * self.f0[i] + self.am[i]);
+                x[j] += 0.5 * h * (vn + vnew);
+                x[i] = vnew;
+            }
+        }
+        // Stress: Heun with the new geometry and the Euler-predicted stress.
+        for k in 0..n {
+            self.y[sv + k] = x[sv + k] + h * self.f0[sv + k];
+        }
+        self.y[..sv].copy_from_slice(&x[..sv]);
+        model.stress_rate(t + h, &self.y, &mut self.srate);
+        for k in 0..n {
+            x[sv + k] += 0.5 * h * (self.f0[sv + k] + self.srate[k]);
+        }
+    }
+}
+

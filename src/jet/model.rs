@@ -1,0 +1,581 @@
+//! The jet as an SDE: state layout, the geometry pass, the force terms and the drift
+//! (`../shared/spec/model.md` §4.3–§4.6; methods.md §0.2).
+//!
+//! # Indexing and state
+//! Bead 0 is the nozzle point (prescribed, not in the state); jet beads `k = 1..N` run from
+//! the nozzle outward, so `k = N` is the leading bead nearest the collector. Segment `k`
+//! joins beads `k−1` and `k` and carries the stress `σ_k`; its tangent
+//! `t_k = (r_k − r_{k−1})/l_k` points downstream (JETSPIN's `t`, the paper's `t_{i−1}`).
+//! The flat state is `[r_1 … r_N | v_1 … v_N | σ_1 … σ_N]` with per-bead `(x, y, z)` triples,
+//! dimension `7N`. Every bead carries a permanent id, which keys its noise.
+//!
+//! # Terms
+//! Each present scene table adds one term; absent terms are never evaluated. Per free bead:
+//! gravity `m g x̂`; field `q (V₀/h) x̂`; Coulomb (direct sum over non-frozen beads, the
+//! nozzle point with charge `q*`, and the pending bead with its ramped charge);
+//! viscoelastic `−A_k σ_k t_k + A_{k+1} σ_{k+1} t_{k+1}` (`σ → max(σ, 0)` under tension-only);
+//! surface tension `α κ_k S_k ĉ_k`; drag along `−t_k`; lift `−ρ_a S_k L κ_k u_k² ĉ_k`; the
+//! additive random force on the velocities. `κ_k`, `ĉ_k` are the circumcircle curvature and
+//! the unit vector to its centre through (upstream point, bead k, bead k+1), `S_k` the mean
+//! cross-section `(√A_k + √A_{k+1})²/4`; the leading bead has no curvature terms and only its
+//! upstream element. Frozen beads have zero derivatives and no charge in the Coulomb sum.
+//!
+//! Stress: `σ̇_k = G l̇_k/l_k − σ_k/τ` (Maxwell) for every non-frozen bead.
+
+use std::sync::Mutex;
+
+use nalgebra::Vector3;
+
+use super::coulomb::{self, Coulomb, Kernel};
+use super::params::{
+    Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
+};
+use super::scene::{Scene, StressModel};
+use crate::error::{Error, Result};
+use crate::sde::{ConstantNoise, NoiseGroups, Sde};
+
+type V3 = Vector3<f64>;
+
+/// The prescribed nozzle point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nozzle {
+    /// Angular frequency ω (rad/s).
+    pub omega: f64,
+    /// Amplitude A (m).
+    pub amplitude: f64,
+    /// Phase φ (rad).
+    pub phase: f64,
+    /// `v_x` of the nozzle point (the launch speed `v_s`).
+    pub vx: f64,
+    /// Velocity convention.
+    pub velocity: NozzleVelocity,
+}
+
+impl Nozzle {
+    /// Position `(0, A cos(ωt+φ), A sin(ωt+φ))`.
+    pub fn position(&self, t: f64) -> V3 {
+        let th = self.omega * t + self.phase;
+        V3::new(0.0, self.amplitude * th.cos(), self.amplitude * th.sin())
+    }
+
+    /// Velocity: the exact derivative, or JETSPIN's (exact plus the constant offset
+    /// `ωA(sin φ, −cos φ)` its ODE start from rest in y, z leaves).
+    pub fn velocity(&self, t: f64) -> V3 {
+        let th = self.omega * t + self.phase;
+        let wa = self.omega * self.amplitude;
+        let mut v = V3::new(self.vx, -wa * th.sin(), wa * th.cos());
+        if self.velocity == NozzleVelocity::JetspinOffset {
+            v.y += wa * self.phase.sin();
+            v.z -= wa * self.phase.cos();
+        }
+        v
+    }
+}
+
+/// Which terms exist, with their constants (SI).
+#[derive(Debug, Clone)]
+pub struct Terms {
+    /// Gravity g along +x.
+    pub gravity: Option<f64>,
+    /// Field `E₀ = V₀/h` along +x.
+    pub field: Option<f64>,
+    /// Coulomb.
+    pub coulomb: bool,
+    /// Stress model, if the viscoelastic term exists.
+    pub viscoelastic: Option<StressModel>,
+    /// Surface tension.
+    pub surface_tension: bool,
+    /// Air drag.
+    pub drag: bool,
+    /// Lift.
+    pub lift: bool,
+    /// Noise intensity `D_v` (m² s⁻³).
+    pub noise: Option<f64>,
+}
+
+/// Bead arrays (structure of arrays), jet beads `1..=N` at positions `0..N`.
+#[derive(Debug, Clone, Default)]
+pub struct Beads {
+    /// Permanent ids.
+    pub id: Vec<u64>,
+    /// Masses (kg).
+    pub mass: Vec<f64>,
+    /// Charges (C).
+    pub charge: Vec<f64>,
+    /// Volumes (m³).
+    pub volume: Vec<f64>,
+    /// Frozen at the collector.
+    pub frozen: Vec<bool>,
+}
+
+impl Beads {
+    /// Number of jet beads.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// No beads.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+}
+
+/// A bead created at the nozzle but not yet released (model.md §4.8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pending {
+    /// Its permanent id.
+    pub id: u64,
+}
+
+/// Per-evaluation scratch (geometry and Coulomb arrays), reused across evaluations.
+#[derive(Debug, Default)]
+struct Scratch {
+    len: Vec<f64>,
+    tan: Vec<V3>,
+    ldot: Vec<f64>,
+    area: Vec<f64>,
+    kappa_c: Vec<V3>,
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    cz: Vec<f64>,
+    cq: Vec<f64>,
+    ca: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    fz: Vec<f64>,
+}
+
+/// The electrospinning jet.
+#[derive(Debug)]
+pub struct JetModel {
+    /// Scene name.
+    pub name: String,
+    /// Material (SI).
+    pub material: Material,
+    /// Air, if any.
+    pub air: Option<Air>,
+    /// Derived quantities.
+    pub derived: Derived,
+    /// Conventions.
+    pub conventions: Conventions,
+    /// Terms.
+    pub terms: Terms,
+    /// Collector distance `h` (m).
+    pub collector: f64,
+    /// Nozzle point.
+    pub nozzle: Nozzle,
+    /// Jet beads.
+    pub beads: Beads,
+    /// Pending bead.
+    pub pending: Option<Pending>,
+    /// Next permanent id.
+    pub next_id: u64,
+    /// Tension-only clipping in force.
+    clip: bool,
+    coulomb: Coulomb,
+    noise: ConstantNoise,
+    groups: NoiseGroups,
+    scratch: Mutex<Scratch>,
+}
+
+/// Draw the nozzle phase from the seed when the scene does not fix it: `φ = 2π U`, `U` from
+/// the seed's keyed stream (reported in the run's metadata).
+pub fn phase_from_seed(seed: u64) -> f64 {
+    use crate::brownian::rng::{KeyedRng, combine};
+    use rand_core::Rng;
+    let mut r = KeyedRng::new(combine(seed, 0x5048_4153_45)); // "PHASE"
+    2.0 * std::f64::consts::PI * ((r.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+impl JetModel {
+    /// Build the model of `scene` with its initial state (JETSPIN's `points 1`: one bead at
+    /// `(l_step, 0, 0)` moving at `v_s x̂`, stress σ₀). Returns the model and the state.
+    pub fn from_scene(scene: &Scene, seed: u64) -> Result<(Self, Vec<f64>)> {
+        let m = scene.material;
+        let derived = Derived::new(&m, scene.air.as_ref());
+        let f = &scene.spec.forces;
+        let noise = match &f.noise {
+            None => None,
+            Some(n) => Some(match (n.intensity_m2_s3, n.jetspin_amplitude) {
+                (Some(d), _) => d,
+                (None, Some(a)) => derived.jetspin_noise_intensity(a),
+                (None, None) => unreachable!("validated by Scene::parse"),
+            }),
+        };
+        let terms = Terms {
+            gravity: f.gravity.as_ref().map(|g| g.g_m_s2),
+            field: f.field.as_ref().map(|e| e.potential_v / scene.spec.setup.collector_distance_m),
+            coulomb: f.coulomb.is_some(),
+            viscoelastic: f.viscoelastic.as_ref().map(|v| v.model),
+            surface_tension: f.surface_tension.is_some(),
+            drag: f.drag.is_some(),
+            lift: f.lift.is_some(),
+            noise,
+        };
+        if terms.viscoelastic == Some(StressModel::KelvinVoigt) {
+            return Err(Error::Scene {
+                file: scene.file.clone(),
+                key: "forces.viscoelastic.model".into(),
+                reason: "value \"kelvin-voigt\": not implemented yet; use \"maxwell\"".into(),
+            });
+        }
+        let nozzle = match &scene.spec.perturbation {
+            Some(p) => Nozzle {
+                omega: p.frequency_rad_s,
+                amplitude: p.amplitude_m,
+                phase: p.phase_rad.unwrap_or_else(|| phase_from_seed(seed)),
+                vx: m.nozzle_velocity,
+                velocity: scene.conventions.nozzle_velocity,
+            },
+            None => Nozzle {
+                omega: 0.0,
+                amplitude: 0.0,
+                phase: 0.0,
+                vx: m.nozzle_velocity,
+                velocity: scene.conventions.nozzle_velocity,
+            },
+        };
+        let clip = match scene.conventions.tension_only {
+            TensionOnly::Never => false,
+            TensionOnly::WithAir => terms.drag,
+            TensionOnly::Always => true,
+        };
+        let law = match scene.conventions.coulomb {
+            CoulombLaw::InverseSquare => coulomb::CoulombLaw::InverseSquare,
+            CoulombLaw::Softened => coulomb::CoulombLaw::Softened,
+        };
+        let mut model = JetModel {
+            name: scene.spec.name.clone(),
+            material: m,
+            air: scene.air,
+            derived,
+            conventions: scene.conventions,
+            terms,
+            collector: scene.spec.setup.collector_distance_m,
+            nozzle,
+            beads: Beads::default(),
+            pending: None,
+            next_id: 0,
+            clip,
+            coulomb: Coulomb::new(law, Kernel::best()),
+            noise: ConstantNoise::none(),
+            groups: NoiseGroups { groups: vec![] },
+            scratch: Mutex::new(Scratch::default()),
+        };
+        let id = model.take_id();
+        model.push_bead_front(id);
+        model.rebuild_noise();
+        let mut x = vec![0.0; 7];
+        x[0] = m.segment_length;
+        x[3] = m.nozzle_velocity;
+        x[6] = m.nozzle_stress;
+        Ok((model, x))
+    }
+
+    /// A fresh permanent id.
+    pub fn take_id(&mut self) -> u64 {
+        let id = self.next_id;
+        self.next_id += 1;
+        id
+    }
+
+    /// Insert a standard bead at index 1 (next to the nozzle) in the bead arrays.
+    pub(crate) fn push_bead_front(&mut self, id: u64) {
+        let d = &self.derived;
+        self.beads.id.insert(0, id);
+        self.beads.mass.insert(0, d.mass);
+        self.beads.charge.insert(0, d.charge);
+        self.beads.volume.insert(0, d.volume);
+        self.beads.frozen.insert(0, false);
+    }
+
+    /// Rebuild the diffusion (after a change of the bead set or of a frozen flag): noise on the
+    /// three velocity components of every non-frozen bead, `√(2 D_v m*/m_k)`, keyed by id; and
+    /// the three axis groups for grouped Platen.
+    pub fn rebuild_noise(&mut self) {
+        let n = self.beads.len();
+        match self.terms.noise {
+            None => {
+                self.noise = ConstantNoise::none();
+                self.groups = NoiseGroups { groups: vec![] };
+            }
+            Some(dv) => {
+                let rows: Vec<usize> = (0..3 * n).map(|j| 3 * n + j).collect();
+                let vals: Vec<f64> = (0..3 * n)
+                    .map(|j| {
+                        let k = j / 3;
+                        if self.beads.frozen[k] { 0.0 } else { (2.0 * dv * self.derived.mass / self.beads.mass[k]).sqrt() }
+                    })
+                    .collect();
+                self.noise = ConstantNoise::on_components(&rows, &vals);
+                self.groups = NoiseGroups {
+                    groups: (0..3).map(|g| (0..n).map(|k| 3 * k + g).collect()).collect(),
+                };
+            }
+        }
+    }
+
+    /// Number of jet beads.
+    pub fn n(&self) -> usize {
+        self.beads.len()
+    }
+
+    /// Position of the pending bead given bead 1's position and the nozzle's.
+    pub fn pending_position(&self, r0: V3, r1: V3) -> V3 {
+        let d = r1 - r0;
+        let l = d.norm();
+        if l > 0.0 { r0 + d * (self.material.segment_length / l) } else { r0 }
+    }
+
+    /// Charge ramp of the pending bead, `f_cut(d) = ½ − ½cos(π(d − 1.5 l)/(0.5 l))` on
+    /// `1.5 ≤ d/l < 2` (0 below, 1 above), `d = |r_1 − r_0|`.
+    pub fn charge_ramp(&self, d: f64) -> f64 {
+        let l = self.material.segment_length;
+        if d < 1.5 * l {
+            0.0
+        } else if d >= 2.0 * l {
+            1.0
+        } else {
+            0.5 - 0.5 * (std::f64::consts::PI * (d - 1.5 * l) / (0.5 * l)).cos()
+        }
+    }
+
+    /// `r_k` from the flat state (k = 1..N).
+    #[inline]
+    pub fn r(x: &[f64], k: usize) -> V3 {
+        V3::new(x[3 * (k - 1)], x[3 * (k - 1) + 1], x[3 * (k - 1) + 2])
+    }
+
+    /// `v_k` from the flat state.
+    #[inline]
+    pub fn v(x: &[f64], n: usize, k: usize) -> V3 {
+        let o = 3 * n + 3 * (k - 1);
+        V3::new(x[o], x[o + 1], x[o + 2])
+    }
+
+    /// Circumcircle curvature vector `κ ĉ` at `p2` through `(p1, p2, p3)` (model.md §4.3);
+    /// zero for collinear or degenerate points.
+    pub fn curvature(p1: V3, p2: V3, p3: V3) -> (f64, V3) {
+        let d3 = p3 - p2;
+        let a = d3.norm();
+        if !(a > 0.0) {
+            return (0.0, V3::zeros());
+        }
+        let e1 = d3 / a;
+        let w = p1 - p2;
+        let b = w.dot(&e1);
+        let perp = w - e1 * b;
+        let pn = perp.norm();
+        if !(pn > 0.0) {
+            return (0.0, V3::zeros());
+        }
+        let e2 = perp / pn;
+        let c = w.dot(&e2);
+        if c == 0.0 {
+            return (0.0, V3::zeros());
+        }
+        let centre = p2 + e1 * (a / 2.0) + e2 * ((b * b + c * c - a * b) / (2.0 * c));
+        let to = centre - p2;
+        let rad = to.norm();
+        if !(rad > 0.0) || !rad.is_finite() {
+            return (0.0, V3::zeros());
+        }
+        (1.0 / rad, to / rad)
+    }
+
+    /// Stress rate of every non-frozen element for the state `x` at `t`, into `out` (length N):
+    /// `σ̇_k = G l̇_k/l_k − σ_k/τ` (zero without the viscoelastic term and for frozen beads).
+    pub fn stress_rate(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.n();
+        let (r0, v0) = (self.nozzle.position(t), self.nozzle.velocity(t));
+        let g = self.material.elastic_modulus;
+        let tau = self.derived.tau;
+        for k in 1..=n {
+            out[k - 1] = 0.0;
+            if self.beads.frozen[k - 1] || self.terms.viscoelastic.is_none() {
+                continue;
+            }
+            let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
+            let e = Self::r(x, k) - rp;
+            let l = e.norm();
+            let ldot = (Self::v(x, n, k) - vp).dot(&e) / l;
+            out[k - 1] = g * ldot / l - x[6 * n + k - 1] / tau;
+        }
+    }
+}
+
+impl Sde for JetModel {
+    type Diffusion = ConstantNoise;
+
+    fn dim(&self) -> usize {
+        7 * self.n()
+    }
+
+    fn drift(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.n();
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        let resize = |v: &mut Vec<f64>, len: usize| {
+            if v.len() != len {
+                v.resize(len, 0.0);
+            }
+        };
+        for v in [&mut s.len, &mut s.ldot, &mut s.area] {
+            resize(v, n + 2);
+        }
+        if s.tan.len() != n + 2 {
+            s.tan.resize(n + 2, V3::zeros());
+            s.kappa_c.resize(n + 2, V3::zeros());
+        }
+        let m = &self.material;
+        let d = &self.derived;
+        let r0 = self.nozzle.position(t);
+        let v0 = self.nozzle.velocity(t);
+        // Geometry of segments 1..=N (index k).
+        for k in 1..=n {
+            let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
+            let e = Self::r(x, k) - rp;
+            let l = e.norm();
+            let tk = e / l;
+            s.len[k] = l;
+            s.tan[k] = tk;
+            s.ldot[k] = (Self::v(x, n, k) - vp).dot(&tk);
+            s.area[k] = self.beads.volume[k - 1] / l;
+        }
+        let pending_r = self.pending.map(|_| self.pending_position(r0, if n > 0 { Self::r(x, 1) } else { r0 }));
+        // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
+        let curv = self.terms.surface_tension || self.terms.lift;
+        if curv {
+            for k in 1..n {
+                let up = if k == 1 { pending_r.unwrap_or(r0) } else { Self::r(x, k - 1) };
+                let (kap, c) = Self::curvature(Self::r(x, k + 1), Self::r(x, k), up);
+                s.kappa_c[k] = c * kap;
+            }
+        }
+        // Coulomb: beads 1..N, the nozzle point, and the pending bead.
+        if self.terms.coulomb {
+            let np = n + 1 + self.pending.is_some() as usize;
+            for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
+                resize(v, np);
+            }
+            // Upstream-first order (nozzle, pending, 1..N) so that min index = upstream member.
+            let put = |i: usize, p: V3, q: f64, a: f64, s: &mut Scratch| {
+                s.cx[i] = p.x;
+                s.cy[i] = p.y;
+                s.cz[i] = p.z;
+                s.cq[i] = q;
+                s.ca[i] = a;
+            };
+            put(0, r0, d.charge, m.nozzle_radius, s);
+            let off = if let Some(pr) = pending_r {
+                let dist = if n > 0 { (Self::r(x, 1) - r0).norm() } else { 0.0 };
+                put(1, pr, d.charge * self.charge_ramp(dist), m.nozzle_radius, s);
+                2
+            } else {
+                1
+            };
+            for k in 1..=n {
+                let q = if self.beads.frozen[k - 1] { 0.0 } else { self.beads.charge[k - 1] };
+                // JETSPIN uses a0 for the newest bead (and the one next to a pending bead).
+                let a = if k == 1 { m.nozzle_radius } else { (s.area[k] / std::f64::consts::PI).sqrt() };
+                put(off + k - 1, Self::r(x, k), q, a, s);
+            }
+            let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
+            let (fx, fy, fz) = (&mut s.fx[..np], &mut s.fy[..np], &mut s.fz[..np]);
+            let res = if np >= 256 {
+                self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz)
+            } else {
+                self.coulomb.forces(cx, cy, cz, cq, ca, fx, fy, fz)
+            };
+            debug_assert!(res.is_ok());
+            // Shift so that s.f*[k] is bead k's force.
+            for k in 1..=n {
+                s.fx[k - 1] = s.fx[off + k - 1];
+                s.fy[k - 1] = s.fy[off + k - 1];
+                s.fz[k - 1] = s.fz[off + k - 1];
+            }
+        }
+        let sig = |k: usize| {
+            let v = x[6 * n + k - 1];
+            if self.clip { v.max(0.0) } else { v }
+        };
+        let (uflow, rho_a) = self.air.map_or((0.0, 0.0), |a| (a.velocity, a.density));
+        let lift_len = |k: usize| match self.conventions.lift_length {
+            LiftLength::Segment => s.len[k],
+            LiftLength::LengthUnit => d.length_unit,
+        };
+        for k in 1..=n {
+            let o = 3 * (k - 1);
+            let vk = Self::v(x, n, k);
+            if self.beads.frozen[k - 1] {
+                for i in 0..3 {
+                    out[o + i] = 0.0;
+                    out[3 * n + o + i] = 0.0;
+                }
+                out[6 * n + k - 1] = 0.0;
+                continue;
+            }
+            for i in 0..3 {
+                out[o + i] = vk[i];
+            }
+            let mk = self.beads.mass[k - 1];
+            let qk = self.beads.charge[k - 1];
+            let mut f = V3::zeros();
+            if let Some(g) = self.terms.gravity {
+                f.x += mk * g;
+            }
+            if let Some(e0) = self.terms.field {
+                f.x += qk * e0;
+            }
+            if self.terms.coulomb {
+                f += V3::new(s.fx[k - 1], s.fy[k - 1], s.fz[k - 1]) * COULOMB_K;
+            }
+            if self.terms.viscoelastic.is_some() {
+                f -= s.tan[k] * (s.area[k] * sig(k));
+                if k < n {
+                    f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
+                }
+            }
+            let mean_area = if k < n { 0.25 * (s.area[k].sqrt() + s.area[k + 1].sqrt()).powi(2) } else { 0.0 };
+            if self.terms.surface_tension && k < n {
+                f += s.kappa_c[k] * (m.surface_tension * mean_area);
+            }
+            if self.terms.drag || self.terms.lift {
+                let u = (vk - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
+                if self.terms.drag {
+                    let base = d.drag_coefficient * s.len[k].powf(0.905);
+                    let mag = match self.conventions.drag {
+                        DragLaw::EvenLegacy => base * u.abs().powf(1.19),
+                        DragLaw::Odd => base * u.abs().powf(0.19) * u,
+                    };
+                    f -= s.tan[k] * mag;
+                }
+                if self.terms.lift && k < n {
+                    f -= s.kappa_c[k] * (rho_a * mean_area * lift_len(k) * u * u);
+                }
+            }
+            let acc = f / mk;
+            for i in 0..3 {
+                out[3 * n + o + i] = acc[i];
+            }
+            out[6 * n + k - 1] = if self.terms.viscoelastic.is_some() {
+                m.elastic_modulus * s.ldot[k] / s.len[k] - x[6 * n + k - 1] / d.tau
+            } else {
+                0.0
+            };
+        }
+    }
+
+    fn diffusion(&self) -> &ConstantNoise {
+        &self.noise
+    }
+
+    fn noise_key(&self, j: usize) -> u64 {
+        // Column j drives velocity component j % 3 of bead j / 3.
+        3 * self.beads.id[j / 3] + (j % 3) as u64
+    }
+
+    fn noise_groups(&self) -> Option<&NoiseGroups> {
+        if self.groups.groups.is_empty() { None } else { Some(&self.groups) }
+    }
+}

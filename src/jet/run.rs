@@ -1,0 +1,453 @@
+//! Running a jet: the fixed-step loop with the nozzle and collector events between steps
+//! (model.md §4.7–§4.9), the observables, and incremental CSV output.
+//!
+//! Per step: one scheme step on the fixed-size state; a non-finite state stops the run with
+//! the bead and block named; then, in JETSPIN's order, the insertion test (create the
+//! pending bead at `1.5 l_step`, release it at `2 l_step`) and the collector (freeze every bead
+//! with `x ≥ h`, locating its contact time inside the step by the cubic Hermite interpolant
+//! of `(x, v_x)` at both ends, so `t_first` does not depend on the step grid to first order;
+//! remove the leading bead once it and its neighbour are frozen). When the bead set changes the
+//! state, the scheme's cache and the Brownian path's component keys are rebuilt — between
+//! steps, never inside one.
+
+use std::path::Path;
+
+use super::legacy::LegacyJetspin;
+use super::model::JetModel;
+use super::params::LaunchVelocity;
+use super::scene::{Scene, Until};
+use crate::brownian::{BrownianPath, GridPath, rng::trajectory_key};
+use crate::error::{Error, Result};
+use crate::report::{CsvOut, num};
+use crate::scheme::{self, Scheme, SchemeName};
+use crate::sde::{Diffusion, Sde};
+
+/// A scheme for the jet: any generic explicit scheme, or JETSPIN's own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JetScheme {
+    /// A registered scheme (`em`, `milstein`, `platen15` (grouped), `sra1`, `sra3`, `heun-weak2`).
+    Generic(SchemeName),
+    /// `legacy-jetspin`.
+    Legacy,
+}
+
+impl JetScheme {
+    /// Parse a name; `heun` is accepted for `heun-weak2` (identical without noise).
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim() {
+            "legacy-jetspin" => Ok(JetScheme::Legacy),
+            "heun" => Ok(JetScheme::Generic(SchemeName::HeunWeak2)),
+            other => SchemeName::parse(other).map(JetScheme::Generic).map_err(|e| match e {
+                Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin") },
+                e => e,
+            }),
+        }
+    }
+
+    /// Name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            JetScheme::Generic(s) => s.as_str(),
+            JetScheme::Legacy => "legacy-jetspin",
+        }
+    }
+
+    fn build(&self, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
+        match self {
+            JetScheme::Generic(s) => scheme::build(model, *s, &model.name),
+            JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),
+        }
+    }
+}
+
+/// End condition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    /// Until the first bead touches the collector (or `max_time`, then an error).
+    FirstHit {
+        /// Safety limit (s).
+        max_time: f64,
+    },
+    /// Until a time (s).
+    Time(f64),
+}
+
+/// Run options.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// Scheme.
+    pub scheme: JetScheme,
+    /// Time step (s).
+    pub dt: f64,
+    /// End condition.
+    pub stop: Stop,
+    /// Seed.
+    pub seed: u64,
+    /// Trajectory index (its noise is fixed by this global index).
+    pub trajectory: u64,
+    /// Time-series output interval (s); JETSPIN's `print time`.
+    pub print_every: f64,
+}
+
+impl RunConfig {
+    /// Options from a scene's `[run]` table, with command-line overrides.
+    pub fn from_scene(scene: &Scene, scheme: Option<&str>, dt: Option<f64>, until: Option<&str>, seed: Option<u64>) -> Result<Self> {
+        let run = scene.spec.run.as_ref();
+        let scheme_name = scheme.map(str::to_string).or_else(|| run.and_then(|r| r.scheme.clone())).unwrap_or_else(|| "legacy-jetspin".into());
+        let dt = dt.or(run.map(|r| r.dt_s)).ok_or_else(|| Error::invalid("--dt", "missing", "the scene has no [run] dt_s; give --dt"))?;
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(Error::invalid("--dt", dt, "must be a positive time step in seconds"));
+        }
+        let stop = match until {
+            Some("first-hit") => Stop::FirstHit { max_time: 1.0 },
+            Some(s) => Stop::Time(s.parse::<f64>().ok().filter(|t| *t > 0.0).ok_or_else(|| {
+                Error::invalid("--until", s, "valid: first-hit, or a positive end time in seconds")
+            })?),
+            None => match run.map(|r| &r.until) {
+                Some(Until::Time(t)) => Stop::Time(*t),
+                _ => Stop::FirstHit { max_time: 1.0 },
+            },
+        };
+        Ok(RunConfig {
+            scheme: JetScheme::parse(&scheme_name)?,
+            dt,
+            stop,
+            seed: seed.or(run.map(|r| r.seed)).unwrap_or(1),
+            trajectory: 0,
+            print_every: 1e-4,
+        })
+    }
+}
+
+/// The first contact with the collector (paper Table 2).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FirstHit {
+    /// Contact time, located inside the step (s).
+    pub t_first: f64,
+    /// Impact speed of the first bead (m/s).
+    pub v_jet: f64,
+    /// Jet length λ at the end of the contact step (m).
+    pub lambda: f64,
+    /// Tortuosity Λ = λ / |r_first| at the end of the contact step.
+    pub tortuosity: f64,
+    /// Impact point (y, z) (m).
+    pub y: f64,
+    /// Impact point z (m).
+    pub z: f64,
+}
+
+/// Observables of the current state.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Snapshot {
+    /// Time (s).
+    pub t: f64,
+    /// Jet beads (frozen and pending included, nozzle excluded): JETSPIN's `n`.
+    pub n: usize,
+    /// Leading bead position (m).
+    pub lead: [f64; 3],
+    /// Leading bead speed (m/s).
+    pub lead_speed: f64,
+    /// Distance of the leading bead from the x axis (m): JETSPIN's `yz`.
+    pub yz: f64,
+    /// Jet length λ = Σ |r_k − r_{k−1}| from the leading bead to the nozzle point (m).
+    pub lambda: f64,
+    /// Tortuosity Λ = λ / |r_lead|.
+    pub tortuosity: f64,
+    /// Θ as the paper's formula writes it, `atan(yz/|x|)` (degrees): the half angle.
+    pub theta_paper_deg: f64,
+    /// The full cone aperture `2 atan(yz/|x|)` (degrees): JETSPIN's `angl`, the paper's
+    /// Table 3 values.
+    pub theta_full_deg: f64,
+}
+
+/// Result of a run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunResult {
+    /// First contact, if reached.
+    pub first_hit: Option<FirstHit>,
+    /// Final snapshot.
+    pub last: Snapshot,
+    /// Steps taken.
+    pub steps: u64,
+    /// Nozzle phase used (rad).
+    pub phase: f64,
+    /// Drift evaluations.
+    pub drift_evals: u64,
+}
+
+/// Observables of `x` at `t`.
+pub fn snapshot(model: &JetModel, x: &[f64], t: f64) -> Snapshot {
+    let n = model.n();
+    let r0 = model.nozzle.position(t);
+    let lead = JetModel::r(x, n);
+    let mut lambda = 0.0;
+    let mut prev = r0;
+    for k in 1..=n {
+        let r = JetModel::r(x, k);
+        lambda += (r - prev).norm();
+        prev = r;
+    }
+    let yz = (lead.y * lead.y + lead.z * lead.z).sqrt();
+    let half = (yz / lead.x.abs()).atan().to_degrees();
+    Snapshot {
+        t,
+        n: n + model.pending.is_some() as usize,
+        lead: [lead.x, lead.y, lead.z],
+        lead_speed: JetModel::v(x, n, n).norm(),
+        yz,
+        lambda,
+        tortuosity: lambda / lead.norm(),
+        theta_paper_deg: half,
+        theta_full_deg: 2.0 * half,
+    }
+}
+
+/// Time in `[t0, t1]` at which the cubic Hermite interpolant of `(x0, v0)`, `(x1, v1)`
+/// reaches `target` (assumes `x0 < target ≤ x1`); bisection to round-off.
+pub fn hermite_crossing(t0: f64, t1: f64, x0: f64, v0: f64, x1: f64, v1: f64, target: f64) -> f64 {
+    let h = t1 - t0;
+    let at = |s: f64| {
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * x0 + (s3 - 2.0 * s2 + s) * h * v0 + (-2.0 * s3 + 3.0 * s2) * x1 + (s3 - s2) * h * v1
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid) < target { lo = mid } else { hi = mid }
+    }
+    t0 + h * 0.5 * (lo + hi)
+}
+
+/// What the events did in one step.
+#[derive(Debug, Default, Clone, Copy)]
+struct EventLog {
+    changed: bool,
+    inserted: Option<f64>,
+    removed: Option<(f64, f64)>,
+}
+
+/// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)).
+fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], f64)>, insertion: bool, collector: bool) -> EventLog {
+    let mut log = EventLog::default();
+    let l = model.material.segment_length;
+    if insertion && model.n() > 0 {
+        let r0 = model.nozzle.position(t1);
+        let n = model.n();
+        let r1 = JetModel::r(x, 1);
+        let d = (r1 - r0).norm();
+        if let Some(p) = model.pending {
+            if d >= 2.0 * l {
+                // Release: the pending bead becomes bead 1.
+                let pos = model.pending_position(r0, r1);
+                let v1 = JetModel::v(x, n, 1);
+                let vs = model.material.nozzle_velocity;
+                let vnew = match model.conventions.launch {
+                    LaunchVelocity::HalfDrag => [vs + 0.5 * (v1.x - vs), 0.5 * v1.y, 0.5 * v1.z],
+                    LaunchVelocity::Nozzle => [vs, 0.0, 0.0],
+                };
+                let mut y = Vec::with_capacity(7 * (n + 1));
+                y.extend_from_slice(&[pos.x, pos.y, pos.z]);
+                y.extend_from_slice(&x[..3 * n]);
+                y.extend_from_slice(&vnew);
+                y.extend_from_slice(&x[3 * n..6 * n]);
+                y.push(0.0);
+                y.extend_from_slice(&x[6 * n..]);
+                *x = y;
+                model.push_bead_front(p.id);
+                model.pending = None;
+                log.changed = true;
+                log.inserted = Some((vnew[0] * vnew[0] + vnew[1] * vnew[1] + vnew[2] * vnew[2]).sqrt());
+            }
+        } else if d >= 1.5 * l {
+            let id = model.take_id();
+            model.pending = Some(super::model::Pending { id });
+        }
+    }
+    if collector {
+        let n = model.n();
+        let h = model.collector;
+        let mut newly = false;
+        for k in 1..=n {
+            if model.beads.frozen[k - 1] || x[3 * (k - 1)] < h {
+                continue;
+            }
+            // Same bead before the step: its index is unchanged unless a bead was inserted
+            // (which shifts indices by one).
+            let kp = if log.inserted.is_some() { k - 1 } else { k };
+            let np = x_prev.len() / 7;
+            let tc = if kp >= 1 && kp <= np {
+                let x0 = x_prev[3 * (kp - 1)];
+                let v0 = x_prev[3 * np + 3 * (kp - 1)];
+                let x1 = x[3 * (k - 1)];
+                let v1 = x[3 * n + 3 * (k - 1)];
+                if x0 < h { hermite_crossing(t0, t1, x0, v0, x1, v1, h) } else { t0 }
+            } else {
+                t1
+            };
+            x[3 * (k - 1)] = h;
+            model.beads.frozen[k - 1] = true;
+            let v = JetModel::v(x, n, k);
+            contacts.push((model.beads.id[k - 1], tc, [h, x[3 * (k - 1) + 1], x[3 * (k - 1) + 2]], v.norm()));
+            newly = true;
+        }
+        if newly {
+            log.changed = true;
+        }
+        // Remove the leading bead once it and its upstream neighbour are frozen.
+        let n = model.n();
+        if n >= 2 && model.beads.frozen[n - 1] && model.beads.frozen[n - 2] {
+            let v = JetModel::v(x, n, n).norm();
+            let dist = (JetModel::r(x, n) - JetModel::r(x, n - 1)).norm();
+            let radius = model.material.nozzle_radius * (l / dist).sqrt();
+            let mut y = Vec::with_capacity(7 * (n - 1));
+            y.extend_from_slice(&x[..3 * (n - 1)]);
+            y.extend_from_slice(&x[3 * n..3 * n + 3 * (n - 1)]);
+            y.extend_from_slice(&x[6 * n..6 * n + (n - 1)]);
+            *x = y;
+            for v in [&mut model.beads.id] {
+                v.pop();
+            }
+            model.beads.mass.pop();
+            model.beads.charge.pop();
+            model.beads.volume.pop();
+            model.beads.frozen.pop();
+            log.changed = true;
+            log.removed = Some((v, radius));
+        }
+    }
+    if log.changed {
+        model.rebuild_noise();
+    }
+    log
+}
+
+/// Time-series columns.
+pub const SERIES_HEADER: &[&str] = &[
+    "t", "n", "x_lead", "y_lead", "z_lead", "yz", "speed_lead", "lambda", "tortuosity", "theta_paper_deg", "theta_full_deg",
+    "lambda_mean", "vn_mean", "vc_mean", "rc_mean", "removed",
+];
+
+/// Run one trajectory of `scene`; write `timeseries.csv` (flushed at every row) into `out`
+/// if given. `progress` receives the simulated time.
+pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<RunResult> {
+    let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed)?;
+    let phase = model.nozzle.phase;
+    let (insertion, collector) = (scene.spec.events.insertion, scene.spec.events.collector);
+    let mut series = match out {
+        Some(dir) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
+        None => None,
+    };
+    let tkey = trajectory_key(cfg.seed, cfg.trajectory);
+    let keys = |m: &JetModel| (0..m.diffusion().noise_dim()).map(|j| m.noise_key(j)).collect::<Vec<u64>>();
+    let mut path = GridPath::new(0.0, cfg.dt, tkey, &keys(&model))?;
+    let mut sch = cfg.scheme.build(&model)?;
+    let mut dw = vec![0.0; model.diffusion().noise_dim()];
+    let mut dz = dw.clone();
+    let mut x_prev = x.clone();
+    let mut contacts = Vec::new();
+    let mut first_hit = None;
+    let mut steps = 0u64;
+    let mut evals = 0u64;
+    let print_every_steps = ((cfg.print_every / cfg.dt).round() as u64).max(1);
+    let (mut acc_lambda, mut acc_vn, mut acc_n) = (0.0, 0.0, 0u64);
+    let (mut acc_vc, mut acc_rc, mut removed) = (0.0, 0.0, 0u64);
+    let mut last_vn = model.material.nozzle_velocity.abs();
+    let end = match cfg.stop {
+        Stop::FirstHit { max_time } => max_time,
+        Stop::Time(t) => t,
+    };
+    let total_steps = (end / cfg.dt).round() as u64;
+    let mut t = 0.0;
+    if let Some(s) = series.as_mut() {
+        write_row(s, &snapshot(&model, &x, 0.0), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0)?;
+    }
+    while steps < total_steps {
+        let t1 = (steps + 1) as f64 * cfg.dt;
+        let m = model.diffusion().noise_dim();
+        if m > 0 {
+            path.increment(t, t1, &mut dw, Some(&mut dz))?;
+        }
+        x_prev.clear();
+        x_prev.extend_from_slice(&x);
+        sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
+        evals += sch.drift_evals_per_step() as u64;
+        if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            let n = model.n();
+            let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
+            return Err(Error::Diverged { t: t1, h: cfg.dt, component: i, value: v }).map_err(|e| Error::invalid(
+                "run",
+                format!("bead id {} ({block})", model.beads.id[k]),
+                format!("{e}"),
+            ));
+        }
+        let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector);
+        if let Some(v) = log.inserted {
+            last_vn = v;
+        }
+        if let Some((v, r)) = log.removed {
+            acc_vc += v;
+            acc_rc += r;
+            removed += 1;
+        }
+        if log.changed {
+            sch = cfg.scheme.build(&model)?;
+            path.set_keys(&keys(&model));
+            let m = model.diffusion().noise_dim();
+            dw.resize(m, 0.0);
+            dz.resize(m, 0.0);
+        }
+        steps += 1;
+        t = t1;
+        if first_hit.is_none() {
+            if let Some(&(_, tc, p, speed)) = contacts.first() {
+                let s = snapshot(&model, &x, t);
+                first_hit = Some(FirstHit { t_first: tc, v_jet: speed, lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] });
+            }
+        }
+        let snap_needed = series.is_some();
+        if snap_needed {
+            let s = snapshot(&model, &x, t);
+            acc_lambda += s.lambda;
+            acc_vn += last_vn;
+            acc_n += 1;
+            if steps % print_every_steps == 0 {
+                let sr = series.as_mut().expect("checked");
+                let (vc, rc) = if removed > 0 { (acc_vc / removed as f64, acc_rc / removed as f64) } else { (0.0, 0.0) };
+                write_row(sr, &s, acc_lambda / acc_n as f64, acc_vn / acc_n as f64, vc, rc, removed)?;
+                (acc_lambda, acc_vn, acc_n, acc_vc, acc_rc, removed) = (0.0, 0.0, 0, 0.0, 0.0, 0);
+                progress(t);
+            }
+        } else if steps % print_every_steps == 0 {
+            progress(t);
+        }
+        if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_some() {
+            break;
+        }
+    }
+    if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
+        return Err(Error::invalid("--until", "first-hit", format!("no bead reached the collector within {end} s")));
+    }
+    Ok(RunResult { first_hit, last: snapshot(&model, &x, t), steps, phase, drift_evals: evals })
+}
+
+fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, rc: f64, removed: u64) -> Result<()> {
+    s.row([
+        num(p.t),
+        p.n.to_string(),
+        num(p.lead[0]),
+        num(p.lead[1]),
+        num(p.lead[2]),
+        num(p.yz),
+        num(p.lead_speed),
+        num(p.lambda),
+        num(p.tortuosity),
+        num(p.theta_paper_deg),
+        num(p.theta_full_deg),
+        num(lambda_mean),
+        num(vn),
+        num(vc),
+        num(rc),
+        removed.to_string(),
+    ])?;
+    s.flush()
+}
