@@ -446,36 +446,47 @@ fn weight<const M: u8>(r2: f64, qj: f64, aj: f64) -> f64 {
     if r2 < TINY_R2 { 0.0 } else { w }
 }
 
-/// Add segment `j ∈ [lo, hi)` of row `(xi, yi, zi)` into the lane accumulators. `aj` is
+/// Add segment `j ∈ [lo, hi)` of row `(xi, yi, zi)` into the lane accumulators. The radius is
 /// `a[j]` for `SOFT_SLICE`, `ai` for `SOFT_CONST`, unused for `INV`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn lanes_segment<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, xi: f64, yi: f64, zi: f64, ai: f64, acc: &mut [[f64; LANES]; 3]) {
     let (x, y, z, q) = (&b.x[lo..hi], &b.y[lo..hi], &b.z[lo..hi], &b.q[lo..hi]);
-    // The radius slice is only read for SOFT_SLICE; elsewhere `x` stands in so the zip below
-    // has the same shape (and length) in every mode.
+    // The radius slice is only read for SOFT_SLICE; elsewhere `x` stands in, so every mode has
+    // the same shape.
     let a = if M == SOFT_SLICE { &b.a[lo..hi] } else { x };
-    let mut pair = |l: usize, xj: f64, yj: f64, zj: f64, qj: f64, aj: f64| {
-        let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
+    let (xc, xr) = x.as_chunks::<LANES>();
+    let (yc, yr) = y.as_chunks::<LANES>();
+    let (zc, zr) = z.as_chunks::<LANES>();
+    let (qc, qr) = q.as_chunks::<LANES>();
+    let (ac, ar) = a.as_chunks::<LANES>();
+    for ((((xs, ys), zs), qs), as_) in xc.iter().zip(yc).zip(zc).zip(qc).zip(ac) {
+        // Straight-line lane code, one statement per stage, so the SLP vectoriser packs each
+        // stage across the 8 lanes.
+        let mut d = [[0.0; LANES]; 3];
+        let mut w = [0.0; LANES];
+        for l in 0..LANES {
+            d[0][l] = xi - xs[l];
+            d[1][l] = yi - ys[l];
+            d[2][l] = zi - zs[l];
+        }
+        for l in 0..LANES {
+            let r2 = d[0][l] * d[0][l] + d[1][l] * d[1][l] + d[2][l] * d[2][l];
+            w[l] = weight::<M>(r2, qs[l], if M == SOFT_SLICE { as_[l] } else { ai });
+        }
+        for c in 0..3 {
+            for l in 0..LANES {
+                acc[c][l] += w[l] * d[c][l];
+            }
+        }
+    }
+    for l in 0..xr.len() {
+        let (dx, dy, dz) = (xi - xr[l], yi - yr[l], zi - zr[l]);
         let r2 = dx * dx + dy * dy + dz * dz;
-        let w = weight::<M>(r2, qj, if M == SOFT_SLICE { aj } else { ai });
+        let w = weight::<M>(r2, qr[l], if M == SOFT_SLICE { ar[l] } else { ai });
         acc[0][l] += w * dx;
         acc[1][l] += w * dy;
         acc[2][l] += w * dz;
-    };
-    let mut xc = x.chunks_exact(LANES);
-    let mut yc = y.chunks_exact(LANES);
-    let mut zc = z.chunks_exact(LANES);
-    let mut qc = q.chunks_exact(LANES);
-    let mut ac = a.chunks_exact(LANES);
-    for ((((xs, ys), zs), qs), as_) in (&mut xc).zip(&mut yc).zip(&mut zc).zip(&mut qc).zip(&mut ac) {
-        for l in 0..LANES {
-            pair(l, xs[l], ys[l], zs[l], qs[l], as_[l]);
-        }
-    }
-    let (xr, yr, zr, qr, ar) = (xc.remainder(), yc.remainder(), zc.remainder(), qc.remainder(), ac.remainder());
-    for l in 0..xr.len() {
-        pair(l, xr[l], yr[l], zr[l], qr[l], ar[l]);
     }
 }
 

@@ -366,7 +366,9 @@ impl JetModel {
         let b = w.dot(&e1);
         let perp = w - e1 * b;
         let pn = perp.norm();
-        if !(pn > 0.0) {
+        // Collinear to round-off: the perpendicular part is noise, and its direction would
+        // give a spurious curvature. κ ≈ 2·pn/|w|² there, so treating it as 0 is continuous.
+        if !(pn > 1e-12 * w.norm()) {
             return (0.0, V3::zeros());
         }
         let e2 = perp / pn;

@@ -330,6 +330,15 @@ pub const SERIES_HEADER: &[&str] = &[
 /// Run one trajectory of `scene`; write `timeseries.csv` (flushed at every row) into `out`
 /// if given. `progress` receives the simulated time.
 pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<RunResult> {
+    run_inner(scene, cfg, out, progress).map(|r| r.0)
+}
+
+/// [`run`] without output, returning the final model (bead set) and state as well.
+pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64>)> {
+    run_inner(scene, cfg, None, &|_| {}).map(|r| (r.1, r.2))
+}
+
+fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<(RunResult, JetModel, Vec<f64>)> {
     let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed)?;
     let phase = model.nozzle.phase;
     let (insertion, collector) = (scene.spec.events.insertion, scene.spec.events.collector);
@@ -427,7 +436,8 @@ pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
         return Err(Error::invalid("--until", "first-hit", format!("no bead reached the collector within {end} s")));
     }
-    Ok(RunResult { first_hit, last: snapshot(&model, &x, t), steps, phase, drift_evals: evals })
+    let res = RunResult { first_hit, last: snapshot(&model, &x, t), steps, phase, drift_evals: evals };
+    Ok((res, model, x))
 }
 
 fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, rc: f64, removed: u64) -> Result<()> {

@@ -1,0 +1,148 @@
+//! The jet model: invariants, determinism, every scheme on the whole state, and (heavy) the
+//! reproduction of JETSPIN's input-3 log.
+
+use jetsde::jet::model::JetModel;
+use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::scene::Scene;
+use jetsde::scheme::SchemeName;
+use jetsde::sde::Sde;
+
+fn scene(name: &str) -> Scene {
+    Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(name)).unwrap()
+}
+
+fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64) -> RunConfig {
+    RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until }
+}
+
+/// The circumcircle curvature of three points on a circle of radius R is 1/R, pointing to the
+/// centre; collinear points give zero.
+#[test]
+fn curvature_of_points_on_a_circle() {
+    use nalgebra::Vector3;
+    let (c, r) = (Vector3::new(0.3, -0.2, 0.5), 0.7);
+    let at = |a: f64| c + Vector3::new(r * a.cos(), 0.0, r * a.sin());
+    let (kap, dir) = JetModel::curvature(at(0.1), at(0.5), at(1.3));
+    assert!((kap - 1.0 / r).abs() < 1e-12, "{kap}");
+    assert!((dir - (c - at(0.5)) / r).norm() < 1e-12);
+    let (k0, d0) = JetModel::curvature(Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 1.0), Vector3::new(2.0, 2.0, 2.0));
+    assert_eq!((k0, d0.norm()), (0.0, 0.0));
+}
+
+/// No nozzle perturbation and no noise: the problem is symmetric about the x axis, and every
+/// bead stays exactly on it (y = z = 0 to the bit) through insertions.
+#[test]
+fn unperturbed_noiseless_jet_stays_on_axis() {
+    let mut sc = scene("no-air-jet.toml");
+    sc.spec.perturbation = None;
+    let c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 1.5e-3, 1);
+    let (model, x) = run_state(&sc, &c);
+    let n = model.n();
+    assert!(n > 10, "beads were inserted: {n}");
+    for k in 1..=n {
+        let r = JetModel::r(&x, k);
+        assert!(r.y == 0.0 && r.z == 0.0, "bead {k} left the axis: {r:?}");
+    }
+}
+
+fn run_state(sc: &Scene, c: &RunConfig) -> (JetModel, Vec<f64>) {
+    let res = run::run(sc, c, None, &|_| {}).unwrap();
+    // Re-run to the same end to get the model and state (run() returns observables only).
+    let (m, x) = run::run_to_state(sc, c).unwrap();
+    assert_eq!(run::snapshot(&m, &x, res.last.t).lambda.to_bits(), res.last.lambda.to_bits());
+    (m, x)
+}
+
+/// Noise off ⇒ deterministic: with a fixed nozzle phase the seed does not matter.
+#[test]
+fn noiseless_runs_do_not_depend_on_the_seed() {
+    let sc = scene("deterministic-jet.toml");
+    let a = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 5e-4, 1), None, &|_| {}).unwrap();
+    let b = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 5e-4, 99), None, &|_| {}).unwrap();
+    assert_eq!(a.last.lambda.to_bits(), b.last.lambda.to_bits());
+    assert_eq!(a.last.lead, b.last.lead);
+}
+
+/// With noise: the same seed and trajectory reproduce the run bit for bit; another seed gives
+/// another run; the nozzle phase is drawn from the seed and reported.
+#[test]
+fn noisy_runs_are_reproducible() {
+    let sc = scene("paper-case-2.toml");
+    let a = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
+    let b = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
+    let c = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 6), None, &|_| {}).unwrap();
+    assert_eq!(a.last.lead, b.last.lead);
+    assert_eq!(a.phase, b.phase);
+    assert_ne!(a.last.lead, c.last.lead);
+    assert_ne!(a.phase, c.phase);
+    assert!((0.0..2.0 * std::f64::consts::PI).contains(&a.phase));
+}
+
+/// Every explicit scheme runs on the jet as a whole state (positions, velocities, stresses),
+/// with the noise, insertions and the grouped Platen form, and stays finite.
+#[test]
+fn every_scheme_runs_on_the_jet() {
+    let sc = scene("paper-case-2.toml");
+    for s in [
+        JetScheme::Legacy,
+        JetScheme::Generic(SchemeName::Em),
+        JetScheme::Generic(SchemeName::Milstein),
+        JetScheme::Generic(SchemeName::Platen15),
+        JetScheme::Generic(SchemeName::Sra1),
+        JetScheme::Generic(SchemeName::Sra3),
+        JetScheme::Generic(SchemeName::HeunWeak2),
+    ] {
+        let r = run::run(&sc, &cfg(s, 1e-8, 2e-4, 3), None, &|_| {}).unwrap();
+        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.name(), r.last);
+        if s == JetScheme::Generic(SchemeName::Platen15) {
+            // Grouped form: at most 2·3 + 3 = 9 drift evaluations per step whatever the bead
+            // count (the naive 2m + 1 = 6N + 1 is used only while it is cheaper, N = 1).
+            assert!(r.drift_evals <= 9 * r.steps && 6 * r.last.n as u64 + 1 > 9, "{} evals in {} steps", r.drift_evals, r.steps);
+        }
+    }
+}
+
+/// Total charge of the released beads is n·q* after every insertion (the pending bead's ramped
+/// charge is not part of it), and the noise keys follow the permanent ids.
+#[test]
+fn charge_and_ids_across_insertions() {
+    let sc = scene("paper-case-2.toml");
+    let (m, _x) = run::run_to_state(&sc, &cfg(JetScheme::Legacy, 1e-8, 1e-3, 2)).unwrap();
+    let n = m.n();
+    let q: f64 = m.beads.charge.iter().sum();
+    assert!((q - n as f64 * m.derived.charge).abs() < 1e-12 * q);
+    // Ids are unique and decrease from the leading bead (oldest) to the newest.
+    for w in m.beads.id.windows(2) {
+        assert!(w[0] > w[1], "{:?}", m.beads.id);
+    }
+    assert_eq!(m.noise_key(3 * (n - 1) + 2), 3 * m.beads.id[n - 1] + 2);
+}
+
+/// Heavy (≈ 6 min): JETSPIN input-3 (no air, Heun, 1e-8 s, v1.20 conventions) against its
+/// printed log (`../shared/jetspin/input-3/log.txt`): every printed column at 0.01 s and
+/// 0.02 s, averaged over the print interval as JETSPIN averages it, within 1e-3 relative.
+/// Run: `cargo test --release --test jet -- --ignored input3`.
+#[test]
+#[ignore]
+fn input3_reproduces_jetspin_log() {
+    let sc = scene("no-air-jet.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-input3-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 0.02, 317);
+    c.print_every = 0.01;
+    run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text.lines().skip(2).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    // JETSPIN log columns (CGS): x, vn, vc, yz, n, angl, lp, rc at 0.01 s and 0.02 s.
+    let want = [
+        [16.00000000, 224.6147288, 2325.633982, 1.188970080, 134.0, 8.499748515, 47.34742522, 0.9568188835e-3],
+        [16.00000000, 221.1705652, 2108.995822, 4.503877725, 150.0, 31.44301041, 216.6943966, 0.3960172490e-3],
+    ];
+    for (row, w) in rows.iter().zip(&want) {
+        // Our columns: t,n,x,y,z,yz,speed,lambda,tort,theta_half,theta_full,lambda_mean,vn,vc,rc,removed (SI).
+        let got = [row[2] * 100.0, row[12] * 100.0, row[13] * 100.0, row[5] * 100.0, row[1], row[10], row[11] * 100.0, row[14] * 100.0];
+        for (i, (g, e)) in got.iter().zip(w).enumerate() {
+            assert!(((g - e) / e).abs() < 1e-3, "t = {}: column {i}: {g} vs JETSPIN {e}", row[0]);
+        }
+    }
+}
