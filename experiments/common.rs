@@ -114,6 +114,22 @@ pub fn load<T: DeserializeOwned>(ctx: &Ctx, name: &str) -> Result<Loaded<T>> {
     Ok(Loaded { path, text, hash, quick: tiers.quick, full: tiers.full })
 }
 
+/// Load an experiment's config and validate *both* tiers with `check` before anything runs
+/// (a bad full tier is reported even on a quick run); returns the config and the checked
+/// plan of the tier being run.
+pub fn load_checked<T: DeserializeOwned, P>(
+    ctx: &Ctx,
+    name: &str,
+    check: impl Fn(&Loaded<T>, Tier) -> Result<P>,
+) -> Result<(Loaded<T>, P)> {
+    let cfg = load::<T>(ctx, name)?;
+    for t in TIERS {
+        check(&cfg, t)?;
+    }
+    let plan = check(&cfg, ctx.tier)?;
+    Ok((cfg, plan))
+}
+
 /// Turn a TOML error into "file: [table] line N `key = value`: message".
 fn locate(path: &Path, text: &str, e: &toml::de::Error) -> anyhow::Error {
     let msg = e.message().trim().to_string();

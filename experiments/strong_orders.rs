@@ -19,7 +19,7 @@ use jetsde::study::{OrderFit, Progress, StrongConfig, StrongPoint};
 
 use jetsde::scheme::SchemeName;
 
-use crate::common::{self, Computed, Ctx, Loaded, TIERS, Tier, num, opt};
+use crate::common::{self, Computed, Ctx, Loaded, Tier, num, opt};
 
 pub const NAME: &str = "strong_orders";
 
@@ -94,13 +94,9 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Vec<SchemeName>> {
 }
 
 pub fn compute(ctx: &Ctx) -> Result<Computed> {
-    let cfg = common::load::<Config>(ctx, NAME)?;
-    for t in TIERS {
-        check(&cfg, t)?;
-    }
+    let (cfg, wanted) = common::load_checked::<Config, _>(ctx, NAME, check)?;
     let t = ctx.tier;
     let c = cfg.get(t);
-    let wanted = check(&cfg, t)?;
 
     let orders_path = ctx.data_file("strong_orders.csv");
     let points_path = ctx.data_file("strong_points.csv");
@@ -182,20 +178,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         }
         orders.flush()?;
         for q in &st.points {
-            points.row([
-                info.name.to_string(),
-                q.scheme.clone(),
-                num(q.h),
-                num(q.error),
-                num(q.ci_low),
-                num(q.ci_high),
-                q.paths.to_string(),
-                q.steps.to_string(),
-                num(q.se),
-                num(q.rms),
-                q.diverged.to_string(),
-                q.drift_evals.to_string(),
-            ])?;
+            points.row(std::iter::once(info.name.to_string()).chain(jetsde::report::strong_cells(q)))?;
         }
         points.flush()?;
         eprintln!("   {} done in {:.1} s", info.name, start.elapsed().as_secs_f64());

@@ -25,7 +25,7 @@ use jetsde::study::{Progress, WeakConfig, fit};
 use jetsde::catalogue::Problem;
 use jetsde::scheme::SchemeName;
 
-use crate::common::{self, Computed, Ctx, Loaded, TIERS, Tier, num, opt};
+use crate::common::{self, Computed, Ctx, Loaded, Tier, num, opt};
 
 pub const NAME: &str = "weak_orders";
 
@@ -174,13 +174,9 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
 }
 
 pub fn compute(ctx: &Ctx) -> Result<Computed> {
-    let cfg = common::load::<Config>(ctx, NAME)?;
-    for t in TIERS {
-        check(&cfg, t)?;
-    }
+    let (cfg, plan) = common::load_checked::<Config, _>(ctx, NAME, check)?;
     let t = ctx.tier;
     let c = cfg.get(t);
-    let plan = check(&cfg, t)?;
 
     let orders_path = ctx.data_file("weak_orders.csv");
     let exact_path = ctx.data_file("weak_exact_points.csv");

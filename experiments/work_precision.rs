@@ -19,7 +19,7 @@ use jetsde::study::{Progress, StrongConfig, StrongPoint, Timing, TimingConfig};
 use jetsde::catalogue::Problem;
 use jetsde::scheme::SchemeName;
 
-use crate::common::{self, Computed, Ctx, Loaded, TIERS, Tier, num};
+use crate::common::{self, Computed, Ctx, Loaded, Tier, num};
 
 pub const NAME: &str = "work_precision";
 
@@ -83,13 +83,9 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
 }
 
 pub fn compute(ctx: &Ctx) -> Result<Computed> {
-    let cfg = common::load::<Config>(ctx, NAME)?;
-    for t in TIERS {
-        check(&cfg, t)?;
-    }
+    let (cfg, (p, schemes, steps)) = common::load_checked::<Config, _>(ctx, NAME, check)?;
     let t = ctx.tier;
     let c = cfg.get(t);
-    let (p, schemes, steps) = check(&cfg, t)?;
     let info = p.info();
 
     let start = std::time::Instant::now();

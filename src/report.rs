@@ -60,22 +60,27 @@ pub const STRONG_HEADER: &[&str] = &[
     "scheme", "h", "error", "ci_low", "ci_high", "paths", "steps", "se", "rms", "diverged", "drift_evals",
 ];
 
+/// The cells of one strong point, in [`STRONG_HEADER`] order.
+pub fn strong_cells(p: &StrongPoint) -> Vec<String> {
+    vec![
+        p.scheme.clone(),
+        num(p.h),
+        num(p.error),
+        num(p.ci_low),
+        num(p.ci_high),
+        p.paths.to_string(),
+        p.steps.to_string(),
+        num(p.se),
+        num(p.rms),
+        p.diverged.to_string(),
+        p.drift_evals.to_string(),
+    ]
+}
+
 /// Strong points as CSV rows.
 pub fn strong_rows(out: &mut CsvOut, pts: &[StrongPoint]) -> Result<()> {
     for p in pts {
-        out.row([
-            p.scheme.clone(),
-            num(p.h),
-            num(p.error),
-            num(p.ci_low),
-            num(p.ci_high),
-            p.paths.to_string(),
-            p.steps.to_string(),
-            num(p.se),
-            num(p.rms),
-            p.diverged.to_string(),
-            p.drift_evals.to_string(),
-        ])?;
+        out.row(strong_cells(p))?;
     }
     out.flush()
 }
