@@ -7,6 +7,9 @@
 //! force magnitude `|F_i|` at 1e-12. A wrong weight, a missed pair or a wrong radius misses by
 //! orders of magnitude more. Beads with `F_i = 0` in the oracle must be exactly 0 in all.
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
 use jetsde::brownian::rng::{KeyedRng, combine};
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
 use rand_core::Rng;
@@ -14,6 +17,28 @@ use rand_core::Rng;
 const LAWS: [CoulombLaw; 2] = [CoulombLaw::InverseSquare, CoulombLaw::Softened];
 const SIZES: [usize; 11] = [1, 2, 3, 7, 8, 9, 15, 16, 17, 150, 1000];
 const REL_TOL: f64 = 1e-12;
+
+/// Counts allocations per thread (tests run concurrently; a const-initialised thread-local
+/// does not itself allocate).
+struct Counting;
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+#[global_allocator]
+static A: Counting = Counting;
 
 /// Structure-of-arrays bead state.
 #[derive(Clone, Debug)]
@@ -293,4 +318,25 @@ fn bad_lengths_are_errors_not_panics() {
     }
     let e = Coulomb::new(CoulombLaw::Softened, Kernel::Lanes).forces(&v, &v, &v, &v, &short, &mut fx, &mut fy, &mut fz).unwrap_err();
     assert!(e.to_string().contains("`a`"), "{e}");
+    // Negative or NaN radii would make D = 0 possible: rejected for the softened law.
+    for bad in [-0.1, f64::NAN] {
+        let a = vec![0.1, 0.1, bad, 0.1];
+        let e = Coulomb::new(CoulombLaw::Softened, Kernel::Simd).forces(&v, &v, &v, &v, &a, &mut fx, &mut fy, &mut fz).unwrap_err();
+        assert!(e.to_string().contains("a[2]"), "{e}");
+    }
+}
+
+#[test]
+fn serial_forces_do_not_allocate() {
+    for law in LAWS {
+        let c = cloud(41, 150, false, false);
+        let n = c.x.len();
+        let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for (name, k) in all_kernels(law) {
+            let before = ALLOCS.with(|a| a.get());
+            k.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
+            let after = ALLOCS.with(|a| a.get());
+            assert_eq!(after, before, "{name} {law:?} allocated");
+        }
+    }
 }

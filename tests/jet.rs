@@ -146,3 +146,15 @@ fn input3_reproduces_jetspin_log() {
         }
     }
 }
+
+/// Parts not implemented yet are clear errors naming the scene key, not silent omissions.
+#[test]
+fn unimplemented_scene_parts_are_errors() {
+    let sc = scene("maxwell-stretch.toml");
+    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-5, 1e-4, 1), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("imposed_stretch") && e.contains("maxwell-stretch.toml"), "{e}");
+    let mut sc = scene("no-air-jet.toml");
+    sc.spec.forces.viscoelastic = Some(jetsde::jet::scene::ViscoelasticTable { model: jetsde::jet::scene::StressModel::KelvinVoigt });
+    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("kelvin-voigt"), "{e}");
+}

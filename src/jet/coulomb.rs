@@ -31,47 +31,59 @@
 //! different row:
 //! * `Scalar`: the plain double loop, written as the formula reads. It is the test oracle.
 //! * `Lanes`: the same sum split over 8 independent accumulator lanes (`[f64; 8]`), which
-//!   the compiler auto-vectorises on any target. Tail elements go to lanes `0..rem`.
+//!   the compiler auto-vectorises on any target (written stage by stage over `[f64; 8]`
+//!   chunks, so the SLP vectoriser packs it). Tail elements go to lanes `0..rem`.
 //! * `Simd`: explicit intrinsics, chosen at run time ([`SimdPath`]):
 //!   - AVX-512F: 8 pairs per vector. `1/R` comes from `_mm512_rsqrt14_pd` (rel. error
 //!     < 2⁻¹⁴) refined by two Newton steps `y ← y (3/2 − r²y²/2)` (error ~2⁻⁵⁴). For the
 //!     softened law, `1/(R + a)` comes from `_mm512_rcp14_pd` and two Newton steps
 //!     `t ← t (2 − s t)`. No sqrt or div instructions are used. The `R < 1e-30` test is a lane
 //!     mask, which also masks the self-term. Tails use masked loads.
-//!   - AVX2+FMA: 4 pairs per vector with `_mm256_sqrt_pd` and one `_mm256_div_pd` per
-//!     vector. An f32 `_mm_rsqrt_ps` seed (3 Newton steps) was measured to be no faster here,
-//!     and it needs a range guard, since `r²` can leave the f32 range. See the note at the end.
+//!   - AVX2+FMA: 4 pairs per vector with `_mm256_sqrt_pd` and one `_mm256_div_pd` per vector
+//!     (`q / (r² R)` or `q / (R s²)`). This is exact to IEEE rounding and needs no range guard.
+//!     Measured alternatives were all slower on the AMD Zen 1 host available
+//!     (inverse-square, n = 2000, ns/pair): sqrt+div 2.15; an f32 `_mm_rsqrt_ps` seed, one
+//!     Newton and one third-order step 3.64; an integer "magic constant" seed and Newton steps
+//!     3.64; sqrt plus an f32 `_mm_rcp_ps` seed refined instead of the div 4.45; half the
+//!     vectors each way 2.63. Zen 1 splits every 256-bit op in two and has only two 128-bit
+//!     FMA pipes, so the Newton chains cost more than the divider. On newer AVX2 cores the
+//!     balance may differ (not measured).
 //!   - neither: falls back to `Lanes`. It also falls back on non-x86_64 targets.
 //!
 //! The kernels differ only in summation order and in how `1/R` is rounded, never in which
 //! pairs they include.
 //!
-//! # Cost (measured, AMD Zen 4, 2 vCPU, shared machine, `benches/coulomb.rs`)
-//! ns per ordered pair `(i, j)`, i.e. per `n(n−1)` interactions, single thread, n = 2000:
+//! # Cost
+//! ns per ordered pair `(i, j)`, i.e. time / (n(n−1)), one thread, `benches/coulomb.rs`. These
+//! were measured on the host at hand: AMD EPYC family 23 model 1 (**Zen 1**, AVX2+FMA, **no
+//! AVX-512**), 2 vCPU, shared. So the AVX2 path is what [`Kernel::Simd`] runs there.
 //!
-//! | kernel | inverse-square | softened |
-//! |---|---:|---:|
-//! | Scalar | 3.80 | 3.81 |
-//! | Lanes (generic x86-64, SSE2) | 2.30 | 2.30 |
-//! | Simd, AVX2+FMA path (forced) | 1.12 | 1.16 |
-//! | Simd, AVX-512 path | **0.51** | **0.61** |
+//! | kernel | inverse-square n=500 | n=2000 | n=5000 | softened n=2000 |
+//! |---|---:|---:|---:|---:|
+//! | Scalar | 4.89 | 4.87 | 4.86 | 5.78 |
+//! | Lanes (generic x86-64, SSE2) | 3.81 | 3.76 | 3.75 | 3.43 |
+//! | Simd, AVX2+FMA path | 2.17 | 2.15 | 2.15 | 2.16 |
+//! | Simd, AVX-512 path | not measured: no AVX-512 on this host |
 //!
-//! One inverse-square force evaluation at n = 2000 takes ≈ 2.0 ms with AVX-512. The table in
-//! `benches/README.md` gives all sizes.
+//! One Simd force evaluation at n = 2000 takes 8.6 ms there. For the AVX-512 path,
+//! `../shared/deps.md` §4 gives 0.65 ns/pair on a Zen 4 host for a prototype of the same
+//! algorithm (rsqrt14 + 2 Newton steps, masked). That is a figure for that prototype, not a
+//! measurement of this code.
 //!
 //! # Accuracy
-//! All kernels agree with `Scalar` to well under 1e-12 relative, per component relative to
-//! `|F_i|` (`tests/coulomb.rs`; largest seen ≈ 3e-15 over random configurations up to
-//! n = 1000). The difference is the reordered sum plus a few ulp from the Newton-refined
-//! reciprocals.
+//! All kernels agree with `Scalar` to well under 1e-12 relative, per component, relative to
+//! `|F_i|` (`tests/coulomb.rs`). The largest difference seen is 1.2e-14 (Lanes and AVX2,
+//! random configurations up to n = 1000, both laws). It comes from reordering sums whose terms
+//! partly cancel. The AVX2 weights differ from `Scalar`'s by an ulp or two (fused `R²`,
+//! `r²·R` for `R·R·R`). The AVX-512
+//! reciprocals after two Newton steps are within a few ulp (error ≈ 2⁻⁵⁴ before rounding). The
+//! same tests cover that path on an AVX-512 machine. **They have not run on one yet.**
 //!
 //! # Threads
-//! [`Coulomb::forces_par`] splits the rows `i` into contiguous chunks over rayon's pool. Each
-//! row is computed by the same function as in [`Coulomb::forces`], so the result is
-//! bit-identical to the serial one for the same kernel, whatever the thread count. It pays from
-//! about n ≈ 150 with the AVX-512 path (≈ 15 µs of work per evaluation against rayon's few-µs
-//! fork/join), and from a little lower for slower kernels. Near 2× on two free cores for
-//! n ≥ 500.
+//! [`Coulomb::forces_par`] splits the rows `i` into contiguous chunks (≥ 16 rows, about 4 per
+//! thread) over the current rayon pool. Each row is computed by the same function as in
+//! [`Coulomb::forces`], so the result is bit-identical to the serial one for the same kernel,
+//! whatever the thread count (tested). PAR_NOTE
 //!
 //! # Allocation
 //! None. The kernel has no scratch state. Everything lives in registers and on the stack.
@@ -234,9 +246,9 @@ impl Coulomb {
     /// Overwrite `fx, fy, fz` with the bare Coulomb sum `F_i / (physical constant)` (module docs).
     ///
     /// All slices have length `n = x.len()`, except `a` (bead radii), which needs length `n` for
-    /// [`CoulombLaw::Softened`] and is ignored (may be empty) for `InverseSquare`. A length
-    /// mismatch is an [`Error::Invalid`], and the outputs are then left untouched. Serial,
-    /// allocation-free.
+    /// [`CoulombLaw::Softened`] (each `a_i ≥ 0`) and is ignored (may be empty) for
+    /// `InverseSquare`. A length mismatch or a negative or NaN radius is an [`Error::Invalid`],
+    /// and the outputs are then left untouched. Serial, allocation-free.
     #[allow(clippy::too_many_arguments)]
     pub fn forces(
         &self,
@@ -296,7 +308,7 @@ impl Coulomb {
         fy: &[f64],
         fz: &[f64],
     ) -> Result<Beads<'a>> {
-        check_lengths(x.len(), y, z, q, a, fx, fy, fz, self.law)?;
+        check_args(x.len(), y, z, q, a, fx, fy, fz, self.law)?;
         Ok(Beads { x, y, z, q, a })
     }
 
@@ -335,10 +347,10 @@ impl Coulomb {
     }
 }
 
-/// Length checks of [`Coulomb::check`]; the message is only built on failure, so the success
-/// path does not allocate.
+/// Argument checks of [`Coulomb::check`] (lengths, radii). The message is only built on
+/// failure, so the success path does not allocate.
 #[allow(clippy::too_many_arguments)]
-fn check_lengths(
+fn check_args(
     n: usize,
     y: &[f64],
     z: &[f64],
@@ -361,6 +373,13 @@ fn check_lengths(
             a.len(),
             format!("the softened law needs one radius per bead, length of `x` = {n}"),
         ));
+    }
+    if law == CoulombLaw::Softened {
+        // A negative radius can make D = 0 and the sum infinite. O(n) against the O(n²) sum;
+        // `!(r >= 0)` also rejects NaN.
+        if let Some(i) = a.iter().position(|&r| !(r >= 0.0)) {
+            return Err(Error::invalid(format!("coulomb: radius a[{i}]"), a[i], "bead radii must be ≥ 0"));
+        }
     }
     Ok(())
 }

@@ -212,6 +212,15 @@ impl JetModel {
             lift: f.lift.is_some(),
             noise,
         };
+        if scene.spec.imposed_stretch.is_some() {
+            return Err(Error::Scene {
+                file: scene.file.clone(),
+                key: "imposed_stretch".into(),
+                reason: "present: the prescribed-stretch element is not implemented in the jet runner yet \
+                         (the catalogue problem `maxwell` integrates the same stress law)"
+                    .into(),
+            });
+        }
         if terms.viscoelastic == Some(StressModel::KelvinVoigt) {
             return Err(Error::Scene {
                 file: scene.file.clone(),
