@@ -70,6 +70,33 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run an ensemble of independent trajectories of a scene to their first hit of the
+    /// collector (in parallel), as the paper's Table 2.
+    ///
+    /// Writes DIR/first_hit.csv (trajectory,t_first,v_jet,lambda,tortuosity,... written as each
+    /// trajectory finishes), DIR/summary.csv (mean, sd, se of each observable) and DIR/meta.json.
+    Ensemble {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Number of trajectories (trajectory i always sees the noise of global index i).
+        #[arg(long)]
+        trajectories: u64,
+        /// Scheme (default: the scene's run.scheme, else legacy-jetspin).
+        #[arg(long)]
+        scheme: Option<String>,
+        /// Time step in seconds (default: the scene's run.dt_s).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Only `first-hit` is supported for ensembles so far.
+        #[arg(long, default_value = "first-hit")]
+        until: String,
+        /// Seed (default: the scene's run.seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Inspect scene files.
     Scene {
         #[command(subcommand)]
@@ -180,6 +207,9 @@ pub fn main() -> std::process::ExitCode {
             run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &out)
         }
         Some(Command::Scene { action: SceneCmd::Show { scene } }) => scene_show(&scene),
+        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, out }) => {
+            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &out)
+        }
     };
     match res {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -570,5 +600,40 @@ fn scene_show(scene: &Path) -> Result<()> {
         println!("  Gamma = c_D t0 L0^0.905 (L0/t0)^0.19 / m* = {:.6e}", d.drag_coefficient * t0 * l0.powf(0.905) * (l0 / t0).powf(0.19) / d.mass);
         println!("  Lambda = rho_a L0^3 / m* = {:.6e}", a.density * l0.powi(3) / d.mass);
     }
+    Ok(())
+}
+
+fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, out: &Path) -> Result<()> {
+    use crate::jet::{run, scene::Scene};
+    let start = Instant::now();
+    if until != "first-hit" {
+        return Err(Error::invalid("--until", until, "ensembles support only first-hit so far"));
+    }
+    if trajectories == 0 {
+        return Err(Error::invalid("--trajectories", 0, "need at least 1"));
+    }
+    let sc = Scene::load(scene)?;
+    let cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some("first-hit"), seed)?;
+    make_dir(out)?;
+    let pb = Progress::bar(trajectories, format!("{} x{}", sc.spec.name, trajectories));
+    let hits = run::ensemble(&sc, &cfg, trajectories, out, &|| pb.inc(1));
+    pb.finish();
+    let hits = hits?;
+    let meta = serde_json::json!({
+        "command": "ensemble",
+        "scene": scene.display().to_string(),
+        "conventions": sc.conventions,
+        "scheme": cfg.scheme.name(),
+        "dt": cfg.dt,
+        "seed": cfg.seed,
+        "trajectories": trajectories,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(out.join("meta.json"), &meta)?;
+    let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
+    let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));
+    println!("{} ({} trajectories, {}, dt = {:e} s):", sc.spec.name, trajectories, cfg.scheme.name(), cfg.dt);
+    println!("  t_first = {:.4e} ± {:.1e} s   v_jet = {:.2} ± {:.2} m/s   lambda = {:.1} ± {:.1} cm   Lambda = {:.2} ± {:.2}",
+        t.mean, t.sd, v.mean, v.sd, 100.0 * l.mean, 100.0 * l.sd, q.mean, q.sd);
     Ok(())
 }

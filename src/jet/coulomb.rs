@@ -375,9 +375,8 @@ fn check_args(
         ));
     }
     if law == CoulombLaw::Softened {
-        // A negative radius can make D = 0 and the sum infinite. O(n) against the O(n²) sum;
-        // `!(r >= 0)` also rejects NaN.
-        if let Some(i) = a.iter().position(|&r| !(r >= 0.0)) {
+        // A negative radius can make D = 0 and the sum infinite (O(n) against the O(n²) sum).
+        if let Some(i) = a.iter().position(|&r| r.is_nan() || r < 0.0) {
             return Err(Error::invalid(format!("coulomb: radius a[{i}]"), a[i], "bead radii must be ≥ 0"));
         }
     }

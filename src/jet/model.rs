@@ -178,19 +178,21 @@ pub struct JetModel {
     scratch: Mutex<Scratch>,
 }
 
-/// Draw the nozzle phase from the seed when the scene does not fix it: `φ = 2π U`, `U` from
-/// the seed's keyed stream (reported in the run's metadata).
-pub fn phase_from_seed(seed: u64) -> f64 {
-    use crate::brownian::rng::{KeyedRng, combine};
+/// Draw the nozzle phase when the scene does not fix it: `φ = 2π U`, `U` from the keyed
+/// stream of (seed, trajectory), so every trajectory of an ensemble has its own phase and a
+/// trajectory's phase does not depend on the worker (reported in the run's result).
+pub fn phase_from_seed(seed: u64, trajectory: u64) -> f64 {
+    use crate::brownian::rng::{KeyedRng, combine, trajectory_key};
     use rand_core::Rng;
-    let mut r = KeyedRng::new(combine(seed, 0x5048_4153_45)); // "PHASE"
+    let mut r = KeyedRng::new(combine(trajectory_key(seed, trajectory), 0x5048_4153_45)); // "PHASE"
     2.0 * std::f64::consts::PI * ((r.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
 }
 
 impl JetModel {
-    /// Build the model of `scene` with its initial state (JETSPIN's `points 1`: one bead at
-    /// `(l_step, 0, 0)` moving at `v_s x̂`, stress σ₀). Returns the model and the state.
-    pub fn from_scene(scene: &Scene, seed: u64) -> Result<(Self, Vec<f64>)> {
+    /// Build the model of `scene` for trajectory `trajectory` of `seed` with its initial state
+    /// (JETSPIN's `points 1`: one bead at `(l_step, 0, 0)` moving at `v_s x̂`, stress σ₀).
+    /// Returns the model and the state.
+    pub fn from_scene(scene: &Scene, seed: u64, trajectory: u64) -> Result<(Self, Vec<f64>)> {
         let m = scene.material;
         let derived = Derived::new(&m, scene.air.as_ref());
         let f = &scene.spec.forces;
@@ -232,7 +234,7 @@ impl JetModel {
             Some(p) => Nozzle {
                 omega: p.frequency_rad_s,
                 amplitude: p.amplitude_m,
-                phase: p.phase_rad.unwrap_or_else(|| phase_from_seed(seed)),
+                phase: p.phase_rad.unwrap_or_else(|| phase_from_seed(seed, trajectory)),
                 vx: m.nozzle_velocity,
                 velocity: scene.conventions.nozzle_velocity,
             },
@@ -513,7 +515,8 @@ impl Sde for JetModel {
         let (uflow, rho_a) = self.air.map_or((0.0, 0.0), |a| (a.velocity, a.density));
         let lift_len = |k: usize| match self.conventions.lift_length {
             LiftLength::Segment => s.len[k],
-            LiftLength::LengthUnit => d.length_unit,
+            // JETSPIN v1.20: l_k → 1 cm (see LiftLength::LengthUnit).
+            LiftLength::LengthUnit => 0.01,
         };
         for k in 1..=n {
             let o = 3 * (k - 1);

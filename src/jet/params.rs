@@ -50,7 +50,12 @@ pub enum TensionOnly {
 pub enum LiftLength {
     /// The segment length `l_k` (paper; JETSPIN v1.21).
     Segment,
-    /// JETSPIN v1.20's scaled form, as if `l_k` were the length unit `L₀` (≈ 0.35 mm).
+    /// JETSPIN v1.20's form. Its scaled lift is `Λ' S̄ κ̄ ū²` with the group
+    /// `Λ' = ρ_a L₀²/m*` (L₀ in cm) and no `l̄`; back in physical units that is
+    /// `ρ_a S κ u²` with no length at all, i.e. the paper's formula with `l_k` = one unit of
+    /// length of the code's CGS system, **1 cm**. (model.md §4.4 item 7 reads it as `l → L₀`;
+    /// that would need the group `ρ_a L₀³/m*`, which is v1.21's, together with `l̄ = 1`. The
+    /// two readings differ by `1 cm / L₀ ≈ 28.7`.)
     LengthUnit,
 }
 

@@ -339,7 +339,7 @@ pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64
 }
 
 fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<(RunResult, JetModel, Vec<f64>)> {
-    let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed)?;
+    let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed, cfg.trajectory)?;
     let phase = model.nozzle.phase;
     let (insertion, collector) = (scene.spec.events.insertion, scene.spec.events.collector);
     let mut series = match out {
@@ -460,4 +460,82 @@ fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, r
         removed.to_string(),
     ])?;
     s.flush()
+}
+
+/// Summary statistic of an ensemble: mean and sample standard deviation.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct MeanSd {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation.
+    pub sd: f64,
+    /// Standard error of the mean.
+    pub se: f64,
+    /// Number of trajectories.
+    pub n: usize,
+}
+
+/// Mean ± standard deviation of `v`.
+pub fn mean_sd(v: &[f64]) -> MeanSd {
+    let n = v.len();
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { f64::NAN };
+    MeanSd { mean, sd, se: sd / (n as f64).sqrt(), n }
+}
+
+/// Header of `first_hit.csv`.
+pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase"];
+
+/// Run `trajectories` independent trajectories of `scene` in parallel (rayon over
+/// trajectories; trajectory `i` always gets the noise and nozzle phase of global index `i`),
+/// writing each first hit to `first_hit.csv` as soon as it is known (rows in completion
+/// order, keyed by trajectory), then `summary.csv` with mean ± standard deviation of each
+/// first-hit observable, laid out as the paper's Table 2. Returns the first hits sorted by
+/// trajectory.
+pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<Vec<(u64, FirstHit, f64)>> {
+    use rayon::prelude::*;
+    let csv = std::sync::Mutex::new(CsvOut::create(out.join("first_hit.csv"), FIRST_HIT_HEADER)?);
+    let results: Vec<Result<(u64, FirstHit, f64)>> = (0..trajectories)
+        .into_par_iter()
+        .map(|i| {
+            let mut c = cfg.clone();
+            c.trajectory = i;
+            c.stop = match cfg.stop {
+                Stop::FirstHit { max_time } => Stop::FirstHit { max_time },
+                Stop::Time(_) => Stop::FirstHit { max_time: 1.0 },
+            };
+            let r = run(scene, &c, None, &|_| {})?;
+            let f = r.first_hit.expect("first-hit runs end at the first hit or with an error");
+            let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
+            w.row([
+                i.to_string(),
+                num(f.t_first),
+                num(f.v_jet),
+                num(f.lambda),
+                num(f.tortuosity),
+                num(f.y),
+                num(f.z),
+                num(r.phase),
+            ])?;
+            w.flush()?;
+            progress();
+            Ok((i, f, r.phase))
+        })
+        .collect();
+    let mut hits: Vec<(u64, FirstHit, f64)> = results.into_iter().collect::<Result<_>>()?;
+    hits.sort_by_key(|h| h.0);
+    let mut summary = CsvOut::create(out.join("summary.csv"), &["observable", "unit", "mean", "sd", "se", "trajectories"])?;
+    let cols: [(&str, &str, fn(&FirstHit) -> f64); 4] = [
+        ("t_first", "s", |f| f.t_first),
+        ("v_jet", "m/s", |f| f.v_jet),
+        ("lambda", "m", |f| f.lambda),
+        ("tortuosity", "1", |f| f.tortuosity),
+    ];
+    for (name, unit, get) in cols {
+        let v: Vec<f64> = hits.iter().map(|h| get(&h.1)).collect();
+        let s = mean_sd(&v);
+        summary.row([name.to_string(), unit.to_string(), num(s.mean), num(s.sd), num(s.se), s.n.to_string()])?;
+    }
+    summary.flush()?;
+    Ok(hits)
 }
