@@ -158,3 +158,35 @@ fn unimplemented_scene_parts_are_errors() {
     let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("kelvin-voigt"), "{e}");
 }
+
+/// An ensemble to the first hit writes `first_hit.csv` (trajectory,t_first,v_jet,lambda,
+/// tortuosity,…) and `summary.csv`, and gives bit-identical results on 1 and 2 threads
+/// (trajectory i always has the noise and nozzle phase of global index i). Δt = 2e-7 s keeps it
+/// quick; it is 100× inside the explicit stability limit (methods.md §0.3).
+#[test]
+fn ensemble_first_hits_are_thread_independent() {
+    let sc = scene("paper-case-1.toml");
+    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 317, trajectory: 0, print_every: 1e-3 };
+    let mut got = Vec::new();
+    for threads in [1, 2] {
+        let dir = std::env::temp_dir().join(format!("jetsde-ens-{}-{threads}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let hits = pool.install(|| run::ensemble(&sc, &c, 2, &dir, &|| {})).unwrap();
+        let header = std::fs::read_to_string(dir.join("first_hit.csv")).unwrap();
+        assert!(header.starts_with("trajectory,t_first,v_jet,lambda,tortuosity"));
+        let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+        assert_eq!(summary.lines().count(), 5, "{summary}");
+        got.push(hits);
+    }
+    assert_eq!(got[0].len(), 2);
+    for (a, b) in got[0].iter().zip(&got[1]) {
+        assert_eq!(a.0, b.0);
+        assert_eq!(a.1.t_first.to_bits(), b.1.t_first.to_bits());
+        assert_eq!(a.1.lambda.to_bits(), b.1.lambda.to_bits());
+    }
+    assert_ne!(got[0][0].1.t_first, got[0][1].1.t_first, "trajectories differ");
+    // The first hit is located inside the step: it is not a multiple of Δt.
+    let t = got[0][0].1.t_first / 2e-7;
+    assert!((t - t.round()).abs() > 1e-6, "{t}");
+}
