@@ -190,3 +190,103 @@ fn ensemble_first_hits_are_thread_independent() {
     let t = got[0][0].1.t_first / 2e-7;
     assert!((t - t.round()).abs() > 1e-6, "{t}");
 }
+
+/// A scene with only the named force tables (no air, no perturbation, nozzle at rest).
+fn only(terms: &[&str]) -> Scene {
+    let mut sc = scene("no-air-jet.toml");
+    sc.spec.perturbation = None;
+    sc.material.nozzle_velocity = 0.0;
+    let f = &mut sc.spec.forces;
+    if !terms.contains(&"gravity") { f.gravity = None; }
+    if !terms.contains(&"field") { f.field = None; }
+    if !terms.contains(&"coulomb") { f.coulomb = None; }
+    if !terms.contains(&"viscoelastic") { f.viscoelastic = None; }
+    if !terms.contains(&"surface_tension") { f.surface_tension = None; }
+    sc
+}
+
+/// A bent, moving, stressed 5-bead chain (deterministic pseudo-random offsets).
+fn bent_state(model: &JetModel, x: &mut [f64]) {
+    let n = model.n();
+    let l = model.material.segment_length;
+    for k in 1..=n {
+        let s = k as f64;
+        x[3 * (k - 1) + 1] = 0.3 * l * (1.7 * s).sin();
+        x[3 * (k - 1) + 2] = 0.2 * l * (2.3 * s).cos();
+        for c in 0..3 {
+            x[3 * n + 3 * (k - 1) + c] = 0.05 * ((s + c as f64) * 1.3).sin();
+        }
+        x[6 * n + k - 1] = 300.0 * (0.9 * s).cos();
+    }
+}
+
+/// Gravity and the field alone: every bead accelerates by `g + q* E₀/m*` along +x exactly.
+#[test]
+fn gravity_and_field_terms() {
+    let sc = only(&["gravity", "field"]);
+    let (m, mut x) = JetModel::with_beads(&sc, 1, 0, 5).unwrap();
+    bent_state(&m, &mut x);
+    let mut a = vec![0.0; m.dim()];
+    m.drift(0.0, &x, &mut a);
+    let e0 = sc.spec.forces.field.as_ref().unwrap().potential_v / sc.spec.setup.collector_distance_m;
+    let want = 9.80665 + m.derived.charge * e0 / m.derived.mass;
+    for k in 0..5 {
+        assert!((a[15 + 3 * k] - want).abs() < 1e-12 * want && a[16 + 3 * k] == 0.0 && a[17 + 3 * k] == 0.0);
+        assert_eq!(&a[3 * k..3 * k + 3], &x[15 + 3 * k..18 + 3 * k], "dr/dt = v");
+    }
+}
+
+/// Coulomb alone against a hand-written pair sum over the beads and the nozzle point
+/// (charge q*, at the origin), inverse-square law, `1/(4πε₀)` in SI. Tolerance 1e-12
+/// relative: the kernels agree with the scalar oracle to that level.
+#[test]
+fn coulomb_term_matches_a_pair_sum() {
+    use jetsde::jet::params::COULOMB_K;
+    let sc = only(&["coulomb"]);
+    let (m, mut x) = JetModel::with_beads(&sc, 1, 0, 5).unwrap();
+    bent_state(&m, &mut x);
+    let mut a = vec![0.0; m.dim()];
+    m.drift(0.0, &x, &mut a);
+    let q = m.derived.charge;
+    let mut pts = vec![nalgebra::Vector3::zeros()];
+    pts.extend((1..=5).map(|k| JetModel::r(&x, k)));
+    for k in 1..=5 {
+        let mut f = nalgebra::Vector3::zeros();
+        for (j, p) in pts.iter().enumerate() {
+            if j != k {
+                let d = pts[k] - p;
+                f += d * (COULOMB_K * q * q / d.norm().powi(3));
+            }
+        }
+        let acc = f / m.derived.mass;
+        let got = nalgebra::Vector3::new(a[15 + 3 * (k - 1)], a[16 + 3 * (k - 1)], a[17 + 3 * (k - 1)]);
+        assert!((got - acc).norm() < 1e-12 * acc.norm(), "bead {k}: {got:?} vs {acc:?}");
+    }
+}
+
+/// The dissipative (v, σ) block (methods.md §0.2 item 4): with only the viscoelastic term and
+/// the nozzle at rest, `E = ½Σ m v² + Σ V σ²/(2G)` obeys `dE/dt = −Σ V σ²/μ` *exactly* at any
+/// state (the `A σ l̇` work of the force cancels the elastic part of the stress rate), so the
+/// block's energy decays. Checked on a bent, moving, stressed chain to 1e-10 relative.
+#[test]
+fn viscoelastic_block_energy_decays() {
+    let sc = only(&["viscoelastic"]);
+    let (m, mut x) = JetModel::with_beads(&sc, 1, 0, 5).unwrap();
+    bent_state(&m, &mut x);
+    let n = 5;
+    let mut a = vec![0.0; m.dim()];
+    m.drift(0.0, &x, &mut a);
+    let (mass, vol, g, mu) = (m.derived.mass, m.derived.volume, m.material.elastic_modulus, m.material.viscosity);
+    let mut de = 0.0;
+    let mut diss = 0.0;
+    for k in 0..n {
+        for c in 0..3 {
+            de += mass * x[3 * n + 3 * k + c] * a[3 * n + 3 * k + c];
+        }
+        let s = x[6 * n + k];
+        de += vol * s * a[6 * n + k] / g;
+        diss += vol * s * s / mu;
+    }
+    assert!(diss > 0.0);
+    assert!((de + diss).abs() < 1e-10 * diss, "dE/dt = {de}, -sum V s^2/mu = {}", -diss);
+}

@@ -283,6 +283,29 @@ impl JetModel {
         Ok((model, x))
     }
 
+    /// The model of `scene` with `n` standard beads already released, on a straight line along
+    /// +x at `l_step` spacing from the nozzle, at rest, unstressed (for tests, benches and
+    /// studies that need a chain without running the insertions). Bead `k` gets id `n − k`,
+    /// so ids grow downstream as after real insertions.
+    pub fn with_beads(scene: &Scene, seed: u64, trajectory: u64, n: usize) -> Result<(Self, Vec<f64>)> {
+        if n == 0 {
+            return Err(Error::invalid("beads", 0, "need at least one bead"));
+        }
+        let (mut model, _) = Self::from_scene(scene, seed, trajectory)?;
+        model.beads = Beads::default();
+        model.next_id = 0;
+        for _ in 0..n {
+            let id = model.take_id();
+            model.push_bead_front(id);
+        }
+        model.rebuild_noise();
+        let mut x = vec![0.0; 7 * n];
+        for k in 1..=n {
+            x[3 * (k - 1)] = k as f64 * model.material.segment_length;
+        }
+        Ok((model, x))
+    }
+
     /// A fresh permanent id.
     pub fn take_id(&mut self) -> u64 {
         let id = self.next_id;
