@@ -58,12 +58,13 @@
 //! were measured on the host at hand: AMD EPYC family 23 model 1 (**Zen 1**, AVX2+FMA, **no
 //! AVX-512**), 2 vCPU, shared. So the AVX2 path is what [`Kernel::Simd`] runs there.
 //!
-//! | kernel | inverse-square n=500 | n=2000 | n=5000 | softened n=2000 |
-//! |---|---:|---:|---:|---:|
-//! | Scalar | 4.89 | 4.87 | 4.86 | 5.78 |
-//! | Lanes (generic x86-64, SSE2) | 3.81 | 3.76 | 3.75 | 3.43 |
-//! | Simd, AVX2+FMA path | 2.17 | 2.15 | 2.15 | 2.16 |
-//! | Simd, AVX-512 path | not measured: no AVX-512 on this host |
+//! | kernel | inverse-square n=150 | n=500 | n=2000 | n=5000 | softened n=2000 |
+//! |---|---:|---:|---:|---:|---:|
+//! | Scalar | 4.95 | 4.88 | 4.86 | 4.86 | 5.77 |
+//! | Lanes (generic x86-64, SSE2) | 4.05 | 3.82 | 3.75 | 3.75 | 3.41 |
+//! | Simd, AVX2+FMA path | 2.32 | 2.17 | 2.15 | 2.14 | 2.15 |
+//! | Simd, AVX2, `forces_par` on 2 threads | 1.25 | 1.11 | 1.08 | 1.08 | 1.08 |
+//! | Simd, AVX-512 path | not measured: no AVX-512 on this host | | | | |
 //!
 //! One Simd force evaluation at n = 2000 takes 8.6 ms there. For the AVX-512 path,
 //! `../shared/deps.md` §4 gives 0.65 ns/pair on a Zen 4 host for a prototype of the same
@@ -75,18 +76,26 @@
 //! `|F_i|` (`tests/coulomb.rs`). The largest difference seen is 1.2e-14 (Lanes and AVX2,
 //! random configurations up to n = 1000, both laws). It comes from reordering sums whose terms
 //! partly cancel. The AVX2 weights differ from `Scalar`'s by an ulp or two (fused `R²`,
-//! `r²·R` for `R·R·R`). The AVX-512
-//! reciprocals after two Newton steps are within a few ulp (error ≈ 2⁻⁵⁴ before rounding). The
-//! same tests cover that path on an AVX-512 machine. **They have not run on one yet.**
+//! `r²·R` for `R·R·R`). The AVX-512 reciprocals after two Newton steps are within a few ulp
+//! (error ≈ 2⁻⁵⁴ before rounding). The same tests cover that path on an AVX-512 machine.
+//! **They have not run on one yet.**
 //!
 //! # Threads
 //! [`Coulomb::forces_par`] splits the rows `i` into contiguous chunks (≥ 16 rows, about 4 per
 //! thread) over the current rayon pool. Each row is computed by the same function as in
 //! [`Coulomb::forces`], so the result is bit-identical to the serial one for the same kernel,
-//! whatever the thread count (tested). PAR_NOTE
+//! whatever the thread count (tested). Two threads on the two free cores of the host above
+//! (AVX2 path, quiet machine, load ≈ 1): the speed-up is 0.85× at n = 30 (rayon's fork/join
+//! costs more than the 3 µs of work), 1.4× at n = 60, 1.5× at 100, 1.85× at 150, 1.95× at 300
+//! and 1.99× for n ≥ 2000. So it pays from n ≈ 50. A faster kernel (AVX-512) does less work
+//! per row, so its crossover is at a larger n (not measured).
+//! While another session keeps a core busy, Linux autogroup scheduling gives this process
+//! about one core, and the parallel form gains nothing (measured 1.00×).
 //!
 //! # Allocation
-//! None. The kernel has no scratch state. Everything lives in registers and on the stack.
+//! The kernel has no scratch state. Everything lives in registers and on the stack.
+//! [`Coulomb::forces`] does not allocate (tested). [`Coulomb::forces_par`] allocates nothing
+//! itself; rayon's scheduling may.
 
 use rayon::prelude::*;
 
@@ -105,15 +114,8 @@ const INV: u8 = 0;
 const SOFT_SLICE: u8 = 1;
 const SOFT_CONST: u8 = 2;
 
-/// Which Coulomb law (model.md §5 row 6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CoulombLaw {
-    /// `q_i q_j / R²` (the paper; JETSPIN v1.20).
-    InverseSquare,
-    /// `q_i q_j / (R + a_{min(i,j)})²`, with the radius of the upstream bead (JETSPIN v1.21).
-    Softened,
-}
+/// Which Coulomb law (model.md §5 row 6): the scene's convention type, re-exported.
+pub use super::params::CoulombLaw;
 
 /// Which implementation of the row sum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -267,7 +269,7 @@ impl Coulomb {
     }
 
     /// [`Coulomb::forces`] with the rows `i` split over the current rayon pool. Bit-identical to
-    /// the serial result of the same kernel. Pays from n ≈ 150 (module docs).
+    /// the serial result of the same kernel. Pays from n ≈ 50 on two free cores (module docs).
     #[allow(clippy::too_many_arguments)]
     pub fn forces_par(
         &self,

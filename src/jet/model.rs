@@ -26,9 +26,9 @@ use std::sync::Mutex;
 
 use nalgebra::Vector3;
 
-use super::coulomb::{self, Coulomb, Kernel};
+use super::coulomb::{Coulomb, Kernel};
 use super::params::{
-    Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
+    Air, COULOMB_K, Conventions, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
 };
 use super::scene::{Scene, StressModel};
 use crate::error::{Error, Result};
@@ -251,10 +251,7 @@ impl JetModel {
             TensionOnly::WithAir => terms.drag,
             TensionOnly::Always => true,
         };
-        let law = match scene.conventions.coulomb {
-            CoulombLaw::InverseSquare => coulomb::CoulombLaw::InverseSquare,
-            CoulombLaw::Softened => coulomb::CoulombLaw::Softened,
-        };
+        let law = scene.conventions.coulomb;
         let mut model = JetModel {
             name: scene.spec.name.clone(),
             material: m,
