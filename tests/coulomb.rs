@@ -318,11 +318,31 @@ fn bad_lengths_are_errors_not_panics() {
     }
     let e = Coulomb::new(CoulombLaw::Softened, Kernel::Lanes).forces(&v, &v, &v, &v, &short, &mut fx, &mut fy, &mut fz).unwrap_err();
     assert!(e.to_string().contains("`a`"), "{e}");
-    // Negative or NaN radii would make D = 0 possible: rejected for the softened law.
-    for bad in [-0.1, f64::NAN] {
-        let a = vec![0.1, 0.1, bad, 0.1];
-        let e = Coulomb::new(CoulombLaw::Softened, Kernel::Simd).forces(&v, &v, &v, &v, &a, &mut fx, &mut fy, &mut fz).unwrap_err();
-        assert!(e.to_string().contains("a[2]"), "{e}");
+    // A negative radius could make D = 0: rejected for the softened law.
+    let a = vec![0.1, 0.1, -0.1, 0.1];
+    let e = Coulomb::new(CoulombLaw::Softened, Kernel::Simd).forces(&v, &v, &v, &v, &a, &mut fx, &mut fy, &mut fz).unwrap_err();
+    assert!(e.to_string().contains("a[2]"), "{e}");
+}
+
+#[test]
+fn nan_input_propagates_in_every_kernel() {
+    // Beads on the x axis at 0, 1, 2, 3 with a NaN radius on bead 1: the pairs whose upstream
+    // member is bead 1, (1,2) and (1,3), are NaN, so F_1, F_2, F_3 are NaN and F_0 is not.
+    let c = Cloud { x: vec![0.0, 1.0, 2.0, 3.0], y: vec![0.0; 4], z: vec![0.0; 4], q: vec![1.0; 4], a: vec![0.1, f64::NAN, 0.1, 0.1] };
+    for (name, k) in all_kernels(CoulombLaw::Softened) {
+        let f = run(&k, &c, false);
+        assert!(f.0[0].is_finite(), "{name}");
+        assert!(f.0[1..].iter().all(|v| v.is_nan()), "{name}: {:?}", f.0);
+    }
+    // A NaN position poisons every bead's force (each pairs with it), in both laws.
+    let mut c = c;
+    c.a[1] = 0.1;
+    c.y[2] = f64::NAN;
+    for law in LAWS {
+        for (name, k) in all_kernels(law) {
+            let f = run(&k, &c, false);
+            assert!(f.0.iter().all(|v| v.is_nan()), "{name} {law:?}: {:?}", f.0);
+        }
     }
 }
 

@@ -249,8 +249,9 @@ impl Coulomb {
     ///
     /// All slices have length `n = x.len()`, except `a` (bead radii), which needs length `n` for
     /// [`CoulombLaw::Softened`] (each `a_i ≥ 0`) and is ignored (may be empty) for
-    /// `InverseSquare`. A length mismatch or a negative or NaN radius is an [`Error::Invalid`],
-    /// and the outputs are then left untouched. Serial, allocation-free.
+    /// `InverseSquare`. A length mismatch or a negative radius is an [`Error::Invalid`], and the
+    /// outputs are then left untouched. NaN in any input is not an error: it propagates to the
+    /// forces it touches, in every kernel. Serial, allocation-free.
     #[allow(clippy::too_many_arguments)]
     pub fn forces(
         &self,
@@ -378,7 +379,9 @@ fn check_args(
     }
     if law == CoulombLaw::Softened {
         // A negative radius can make D = 0 and the sum infinite (O(n) against the O(n²) sum).
-        if let Some(i) = a.iter().position(|&r| r.is_nan() || r < 0.0) {
+        // NaN is let through on purpose: like a NaN position or charge it turns the affected
+        // forces into NaN, which the solver's divergence check then reports.
+        if let Some(i) = a.iter().position(|&r| r < 0.0) {
             return Err(Error::invalid(format!("coulomb: radius a[{i}]"), a[i], "bead radii must be ≥ 0"));
         }
     }
