@@ -15,9 +15,11 @@ use crate::study::{self, Progress, StrongConfig, TimingConfig, WeakConfig};
 /// electrospinning jet model.
 ///
 /// Run with no arguments to do the showcase study (strong convergence of every scheme on
-/// OU, a nonlinear additive problem and GBM) into ./jetsde-out.
+/// OU, a nonlinear additive problem and GBM) into ./jetsde-out. Start with `jetsde list`,
+/// then e.g. `jetsde convergence --problem ou --schemes em,sra1 --out out/ou`; the jet:
+/// `jetsde scene show experiments/scenes/paper-case-2.toml`, `jetsde run SCENE --out DIR`.
 #[derive(Debug, Parser)]
-#[command(name = "jetsde", version, about, long_about = None)]
+#[command(name = "jetsde", version, about, long_about)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
