@@ -290,3 +290,24 @@ fn viscoelastic_block_energy_decays() {
     assert!(diss > 0.0);
     assert!((de + diss).abs() < 1e-10 * diss, "dE/dt = {de}, -sum V s^2/mu = {}", -diss);
 }
+
+/// `run` with an output directory writes the time series and the final snapshot as XYZ and
+/// VTK polyline with one point per bead plus the nozzle.
+#[test]
+fn run_writes_series_and_snapshots() {
+    let sc = scene("no-air-jet.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 5e-4, 1);
+    c.print_every = 1e-4;
+    let r = run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
+    let series = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    assert_eq!(series.lines().count(), 1 + 1 + 5, "header, t = 0 and five rows");
+    let xyz = std::fs::read_to_string(dir.join("final.xyz")).unwrap();
+    let count: usize = xyz.lines().next().unwrap().parse().unwrap();
+    assert!(count >= 2 && xyz.lines().count() == count + 2 && xyz.lines().nth(2).unwrap().starts_with("N "));
+    // Released beads plus the nozzle point; `n` also counts a pending bead, which is not drawn.
+    assert!(count == r.last.n + 1 || count == r.last.n, "{count} points for n = {}", r.last.n);
+    let vtk = std::fs::read_to_string(dir.join("final.vtk")).unwrap();
+    assert!(vtk.starts_with("# vtk DataFile Version 3.0") && vtk.contains(&format!("POINTS {count} double")) && vtk.contains("SCALARS radius"));
+}

@@ -49,7 +49,8 @@ enum Command {
     /// Run one jet trajectory of a scene (see experiments/scenes/).
     ///
     /// Writes DIR/timeseries.csv (flushed as the run goes), DIR/result.json (first hit, final
-    /// observables, nozzle phase) and DIR/meta.json.
+    /// observables, nozzle phase), DIR/meta.json and the final snapshot as DIR/final.xyz (VMD)
+    /// and DIR/final.vtk (ParaView polyline).
     Run {
         /// Scene file (TOML).
         scene: PathBuf,

@@ -437,6 +437,10 @@ fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn 
         return Err(Error::invalid("--until", "first-hit", format!("no bead reached the collector within {end} s")));
     }
     let res = RunResult { first_hit, last: snapshot(&model, &x, t), steps, phase, drift_evals: evals };
+    if let Some(dir) = out {
+        super::export::write_xyz(&dir.join("final.xyz"), &model, &x, t)?;
+        super::export::write_vtk(&dir.join("final.vtk"), &model, &x, t)?;
+    }
     Ok((res, model, x))
 }
 
