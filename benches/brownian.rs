@@ -12,8 +12,9 @@
 //!
 //! Run: `cargo bench --bench brownian -- --noplot`
 
+mod common;
+
 use std::hint::black_box;
-use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use jetsde::brownian::rng::trajectory_key;
@@ -101,10 +102,7 @@ fn brownian(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default()
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2))
-        .sample_size(20);
+    config = common::quick();
     targets = brownian
 }
 criterion_main!(benches);

@@ -13,8 +13,9 @@
 //!
 //! Run: `cargo bench --bench coulomb -- --noplot`
 
+mod common;
+
 use std::hint::black_box;
-use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use jetsde::brownian::rng::KeyedRng;
@@ -92,10 +93,7 @@ fn bench(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default()
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2))
-        .sample_size(20);
+    config = common::quick();
     targets = bench
 }
 criterion_main!(benches);

@@ -8,8 +8,9 @@
 //!
 //! Run: `cargo bench --bench scheme_step -- --noplot`
 
+mod common;
+
 use std::hint::black_box;
-use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use jetsde::brownian::rng::KeyedRng;
@@ -70,10 +71,7 @@ fn scheme_step(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default()
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2))
-        .sample_size(20);
+    config = common::quick();
     targets = scheme_step
 }
 criterion_main!(benches);
