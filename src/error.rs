@@ -41,6 +41,21 @@ pub enum Error {
         component: usize,
         value: f64,
     },
+    /// The Newton iteration of a drift-implicit scheme did not converge within a step (no
+    /// solution near the predictor, a singular `I − γJ`, or too few iterations). The state is
+    /// left at the start of the failed step.
+    #[error(
+        "Newton iteration of scheme `{scheme}` failed in the step from t = {t:e} (h = {h:e}): \
+         {iterations} iterations, residual max|F(Y)| = {residual:e}; reduce the step size, \
+         raise the iteration limit, or check the drift Jacobian"
+    )]
+    NewtonFailed {
+        scheme: &'static str,
+        t: f64,
+        h: f64,
+        iterations: usize,
+        residual: f64,
+    },
     /// The step controller asked for a step smaller than allowed.
     #[error("step size too small at t = {t:e}: h = {h:e}")]
     StepSizeTooSmall { t: f64, h: f64 },
@@ -64,6 +79,18 @@ pub enum Error {
     /// Writing a figure failed.
     #[error("plotting `{path}` failed: {reason}")]
     Plot { path: String, reason: String },
+    /// A JETSPIN input file cannot be converted into a scene (`jetsde import-jetspin`).
+    #[error("JETSPIN input `{file}`{}: {reason}", at_line(.line))]
+    Import {
+        file: String,
+        /// 1-based line of the directive at fault; `None` for the file as a whole.
+        line: Option<usize>,
+        reason: String,
+    },
+}
+
+fn at_line(line: &Option<usize>) -> String {
+    line.map(|l| format!(", line {l}")).unwrap_or_default()
 }
 
 impl Error {

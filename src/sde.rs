@@ -76,6 +76,104 @@ pub trait Sde: Sync {
     fn noise_groups(&self) -> Option<&NoiseGroups> {
         None
     }
+
+    /// The model's analytic drift Jacobian, if it has one. Drift-implicit schemes use it in
+    /// their Newton iterations; with `None` (the default) they fall back to
+    /// [`FiniteDifferenceJacobian`] (`d` extra drift evaluations per iteration).
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        None
+    }
+
+    /// The model's kinetic (Langevin) splitting, if it has one, for BAOAB-type schemes
+    /// (methods.md §1.11). `None` by default.
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        None
+    }
+}
+
+/// Optional model capability: the drift Jacobian `J_a(t, x) = ∂a/∂x`.
+///
+/// A model that has it returns itself from [`Sde::jacobian`]. Implicit schemes solve
+/// `F(Y) = Y − c − γ a(t, Y) = 0` by Newton with the matrix `I − γ J_a(t, Y)`.
+pub trait DriftJacobian {
+    /// Write `J_a(t, x)` into `out`, row-major `d × d`: `out[i·d + j] = ∂a_i/∂x_j`
+    /// (overwrite every entry, zeros included).
+    fn drift_jacobian(&self, t: f64, x: &[f64], out: &mut [f64]);
+}
+
+/// The fallback drift Jacobian by forward differences, with buffers allocated once.
+///
+/// Column `j` is `(a(t, x + δ_j e_j) − a(t, x)) / δ_j` with the step rule
+/// `δ_j = √ε · max(|x_j|, scale)` (ε the f64 machine epsilon, `scale` the typical magnitude
+/// of a component, 1 by default), rounded so that `x_j + δ_j` is exactly representable.
+/// This balances truncation `O(δ‖a''‖)` against round-off `O(ε‖a‖/δ)`: relative error
+/// `≈ √ε ≈ 1.5e-8` for well-scaled components. Newton only needs an approximate Jacobian —
+/// an error `ΔJ` slows it to linear convergence at the rate `≈ γ‖ΔJ‖‖(I − γJ)⁻¹‖`, here about
+/// 1e-8 per iteration. Cost: `d` drift evaluations (the value `a(t, x)` is passed in).
+#[derive(Debug, Clone)]
+pub struct FiniteDifferenceJacobian {
+    xp: Vec<f64>,
+    ap: Vec<f64>,
+    /// Typical magnitude of a state component (the floor of `|x_j|` in the step rule).
+    pub scale: f64,
+}
+
+impl FiniteDifferenceJacobian {
+    /// Buffers for state dimension `d`, `scale = 1`.
+    pub fn new(d: usize) -> Self {
+        FiniteDifferenceJacobian {
+            xp: vec![0.0; d],
+            ap: vec![0.0; d],
+            scale: 1.0,
+        }
+    }
+
+    /// Write the forward-difference Jacobian of `model`'s drift at `(t, x)` into `out`
+    /// (row-major `d × d`), given `ax = a(t, x)`. Returns the drift evaluations made (`d`).
+    pub fn eval<M: Sde + ?Sized>(&mut self, model: &M, t: f64, x: &[f64], ax: &[f64], out: &mut [f64]) -> usize {
+        let d = x.len();
+        let sqrt_eps = f64::EPSILON.sqrt();
+        self.xp.copy_from_slice(x);
+        for j in 0..d {
+            let xj = x[j];
+            let step = sqrt_eps * xj.abs().max(self.scale);
+            // Forward difference in the direction away from zero; exactly representable.
+            let xs = if xj >= 0.0 { xj + step } else { xj - step };
+            let delta = xs - xj;
+            self.xp[j] = xs;
+            model.drift(t, &self.xp, &mut self.ap);
+            self.xp[j] = xj;
+            for i in 0..d {
+                out[i * d + j] = (self.ap[i] - ax[i]) / delta;
+            }
+        }
+        d
+    }
+}
+
+/// Optional model capability: a kinetic (Langevin) splitting of the drift, for BAOAB-J
+/// (methods.md §1.11). The model returns itself from [`Sde::kinetic`].
+///
+/// The drift must be the sum of the three generators,
+/// `a(t, x) = conservative(t, x) + ∂_s advect(t, s, x)|_{s=0} + ∂_s dissipate(t, s, x)|_{s=0}`,
+/// and the noise `B` (constant: BAOAB-J needs additive noise) may act only on components the
+/// dissipative flow treats as velocities. BAOAB-J composes
+/// `B(h/2) A(h/2) D(h/2) N(h) D(h/2) A(h/2) B(h/2)` with `N: x += BΔW`.
+pub trait KineticSplit {
+    /// `out ←` the velocity-independent ("conservative") part of the drift at `(t, x)`, full
+    /// length `d`, zero in the components it does not drive (B step: `v += (h/2)·out`). It
+    /// must not depend on the components that B or D change, so that the value at the end of
+    /// one step is the value at the start of the next (first-same-as-last).
+    fn conservative(&self, t: f64, x: &[f64], out: &mut [f64]);
+
+    /// A flow: advance `x` over `[t, t + s]` under the kinematic part only — positions move
+    /// with the velocities held fixed, and configuration-slaved components (stresses) follow,
+    /// exactly or by an exponential integrator. Velocities are not changed.
+    fn advect(&self, t: f64, s: f64, x: &mut [f64]);
+
+    /// D flow: advance the velocities over `[t, t + s]` under the velocity-dependent
+    /// dissipative part of the drift, everything else frozen; exact where the model can.
+    fn dissipate(&self, t: f64, s: f64, x: &mut [f64]);
 }
 
 /// The diffusion of a model.

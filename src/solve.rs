@@ -70,7 +70,9 @@ pub struct SolveStats {
 /// `t_end`; a proposal within `1e-9·h` of either snaps onto it. After each step the state is
 /// checked: a non-finite component or one above `opts.blowup` stops the solve with
 /// [`Error::Diverged`] naming the time, step and component (the state then holds the
-/// offending values, so nothing computed is hidden).
+/// offending values, so nothing computed is hidden). A scheme whose step failed (an implicit
+/// scheme's Newton iteration, [`Scheme::take_failure`]) stops it with that error, the state
+/// left at the start of the failed step.
 #[allow(clippy::too_many_arguments)]
 pub fn solve<M: Sde>(
     model: &M,
@@ -99,7 +101,6 @@ pub fn solve<M: Sde>(
         ));
     }
     let needs_dz = scheme.meta().needs_dz;
-    let evals = scheme.drift_evals_per_step() as u64;
     let may_reject = controller.may_reject();
     controller.reset(t0, t_end);
     let mut stats = SolveStats::default();
@@ -133,7 +134,11 @@ pub fn solve<M: Sde>(
         }
         let dz: &[f64] = if needs_dz { &ws.dz } else { &[] };
         scheme.step(model, t, h, x, &ws.dw, dz);
-        stats.drift_evals += evals;
+        // Read after the step: implicit schemes' cost varies with their Newton iterations.
+        stats.drift_evals += scheme.drift_evals_per_step() as u64;
+        if let Some(e) = scheme.take_failure() {
+            return Err(e);
+        }
         if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !(v.abs() <= opts.blowup)) {
             return Err(Error::Diverged {
                 t: tn,

@@ -118,9 +118,10 @@ fn charge_and_ids_across_insertions() {
     assert_eq!(m.noise_key(3 * (n - 1) + 2), 3 * m.beads.id[n - 1] + 2);
 }
 
-/// Heavy (≈ 6 min): JETSPIN input-3 (no air, Heun, 1e-8 s, v1.20 conventions) against its
+/// Heavy (≈ 12 min): JETSPIN input-3 (no air, Heun, 1e-8 s, v1.20 conventions) against its
 /// printed log (`../shared/jetspin/input-3/log.txt`): every printed column at 0.01 s and
-/// 0.02 s, averaged over the print interval as JETSPIN averages it, within 1e-3 relative.
+/// 0.02 s, averaged over the print interval as JETSPIN averages it, and the stationary values
+/// at 0.03, 0.04, 0.05 s, within 1e-3 relative.
 /// Run: `cargo test --release --test jet -- --ignored input3`.
 #[test]
 #[ignore]
@@ -128,16 +129,22 @@ fn input3_reproduces_jetspin_log() {
     let sc = scene("no-air-jet.toml");
     let dir = std::env::temp_dir().join(format!("jetsde-input3-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 0.02, 317);
+    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 0.05, 317);
     c.print_every = 0.01;
     run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
     let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let rows: Vec<Vec<f64>> = text.lines().skip(2).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    // JETSPIN log columns (CGS): x, vn, vc, yz, n, angl, lp, rc at 0.01 s and 0.02 s.
+    // JETSPIN log columns (CGS): x, vn, vc, yz, n, angl, lp, rc at 0.01 s and 0.02 s (the
+    // transient), then 0.03, 0.04, 0.05 s (the stationary regime: n alternates 149/150 as
+    // beads are inserted and removed, the other columns fluctuate by < 3e-4 relative).
     let want = [
         [16.00000000, 224.6147288, 2325.633982, 1.188970080, 134.0, 8.499748515, 47.34742522, 0.9568188835e-3],
         [16.00000000, 221.1705652, 2108.995822, 4.503877725, 150.0, 31.44301041, 216.6943966, 0.3960172490e-3],
+        [16.00000000, 221.1481940, 2092.661269, 4.452822430, 149.0, 31.10391917, 217.9849991, 0.3890087343e-3],
+        [16.00000000, 221.1457800, 2092.695398, 4.455702266, 150.0, 31.12306095, 217.9949392, 0.3889312965e-3],
+        [16.00000000, 221.1431544, 2092.697011, 4.454657143, 149.0, 31.11611440, 217.9997273, 0.3889227792e-3],
     ];
+    assert_eq!(rows.len(), want.len());
     for (row, w) in rows.iter().zip(&want) {
         // Our columns: t,n,x,y,z,yz,speed,lambda,tort,theta_half,theta_full,lambda_mean,vn,vc,rc,removed (SI).
         let got = [row[2] * 100.0, row[12] * 100.0, row[13] * 100.0, row[5] * 100.0, row[1], row[10], row[11] * 100.0, row[14] * 100.0];
@@ -147,16 +154,19 @@ fn input3_reproduces_jetspin_log() {
     }
 }
 
-/// Parts not implemented yet are clear errors naming the scene key, not silent omissions.
+/// Scene parts that have no meaning are clear errors naming the scene key, also when the scene
+/// was edited in code after loading: Kelvin–Voigt with noise, an imposed stretch with a force
+/// that would be ignored. (Replaces the former "not implemented yet" errors.)
 #[test]
-fn unimplemented_scene_parts_are_errors() {
-    let sc = scene("maxwell-stretch.toml");
-    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-5, 1e-4, 1), None, &|_| {}).unwrap_err().to_string();
-    assert!(e.contains("imposed_stretch") && e.contains("maxwell-stretch.toml"), "{e}");
-    let mut sc = scene("no-air-jet.toml");
+fn meaningless_scene_parts_are_errors() {
+    let mut sc = scene("paper-case-2.toml");
     sc.spec.forces.viscoelastic = Some(jetsde::jet::scene::ViscoelasticTable { model: jetsde::jet::scene::StressModel::KelvinVoigt });
-    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
-    assert!(e.contains("kelvin-voigt"), "{e}");
+    let e = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("kelvin-voigt") && e.contains("[forces.noise]") && e.contains("paper-case-2.toml"), "{e}");
+    let mut sc = scene("maxwell-stretch.toml");
+    sc.spec.forces.coulomb = Some(Default::default());
+    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-5, 1e-4, 1), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("forces.coulomb") && e.contains("imposed_stretch") && e.contains("maxwell-stretch.toml"), "{e}");
 }
 
 /// An ensemble to the first hit writes `first_hit.csv` (trajectory,t_first,v_jet,lambda,
@@ -172,11 +182,12 @@ fn ensemble_first_hits_are_thread_independent() {
         let dir = std::env::temp_dir().join(format!("jetsde-ens-{}-{threads}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let hits = pool.install(|| run::ensemble(&sc, &c, 2, &dir, &|| {})).unwrap();
+        let hits = pool.install(|| run::ensemble(&sc, &c, 2, &dir, &|| {})).unwrap().hits;
         let header = std::fs::read_to_string(dir.join("first_hit.csv")).unwrap();
         assert!(header.starts_with("trajectory,t_first,v_jet,lambda,tortuosity"));
         let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
-        assert_eq!(summary.lines().count(), 5, "{summary}");
+        // Header and t_first, v_jet, v_jet_x, lambda, tortuosity.
+        assert_eq!(summary.lines().count(), 6, "{summary}");
         got.push(hits);
     }
     assert_eq!(got[0].len(), 2);
@@ -310,4 +321,164 @@ fn run_writes_series_and_snapshots() {
     assert!(count == r.last.n + 1 || count == r.last.n, "{count} points for n = {}", r.last.n);
     let vtk = std::fs::read_to_string(dir.join("final.vtk")).unwrap();
     assert!(vtk.starts_with("# vtk DataFile Version 3.0") && vtk.contains(&format!("POINTS {count} double")) && vtk.contains("SCALARS radius"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Imposed stretch (methods.md T7(a)) and Kelvin–Voigt through the runner
+// ---------------------------------------------------------------------------------------------
+
+/// Stress and strain rate of the single element at the end of a run of `sc`.
+fn stretch_end(sc: &Scene, scheme: JetScheme, dt: f64, until: f64) -> (f64, f64, f64) {
+    let (m, x) = run::run_to_state(sc, &cfg(scheme, dt, until, 1)).unwrap();
+    assert_eq!((m.n(), x.len()), (1, 7));
+    (x[6], x[0], x[3])
+}
+
+/// Heun's global error on `σ̇ = λ(σ − σ∞)`, `λ = −1/τ`, is exactly `|R(z)^n − e^{nz}| |σ₀ − σ∞|`
+/// with `R(z) = 1 + z + z²/2`, `z = λh`. Since `ln R(z) = z − z³/6 + z⁴/8 + …`, its leading
+/// term is `n (h/τ)³/6 e^{−t/τ} |σ₀ − σ∞|` = `(t/τ)(h/τ)²/6 · e^{−t/τ} |σ₀ − σ∞|`, the O(h²)
+/// bound used below, with 10 % slack for the next term (relative `3h/(4τ)`, 1.9 % at
+/// h/τ = 0.025).
+fn heun_bound(t: f64, h: f64, tau: f64, jump: f64) -> f64 {
+    1.1 * (t / tau) * (h / tau).powi(2) / 6.0 * (-t / tau).exp() * jump.abs()
+}
+
+/// `jetsde run experiments/scenes/maxwell-stretch.toml` through the normal runner and scheme
+/// (Heun, dt = 1e-5 s = τ/40): the element stretches as `l₀ e^{ε̇t}` (its strain rate
+/// `v/x = ε̇` to round-off: a Runge–Kutta step keeps the state on the eigenvector) and
+/// `σ(t) = μ ε̇ (1 − e^{−t/τ})` (σ₀ = 0) within Heun's O(h²) global-error bound, at t = τ where
+/// that error is largest and at the scene's end 2e-3 s = 5τ; the order on halving h is 2.
+/// Also with σ₀ ≠ 0 (`σ₀ e^{−t/τ}` term).
+#[test]
+fn maxwell_stretch_matches_the_exact_stress() {
+    let mut sc = scene("maxwell-stretch.toml");
+    let (mu, g, rate, l0) = (2.0, 5000.0, 100.0, 2e-4);
+    let tau = mu / g;
+    let heun = JetScheme::Generic(SchemeName::HeunWeak2);
+    let c = RunConfig::from_scene(&sc, None, None, None, None).unwrap();
+    assert_eq!((c.scheme, c.dt, c.stop), (heun, 1e-5, Stop::Time(2e-3)));
+    for sigma0 in [0.0, -150.0] {
+        sc.material.nozzle_stress = sigma0;
+        let exact = |t: f64| sigma0 * (-t / tau).exp() + mu * rate * (1.0 - (-t / tau).exp());
+        let jump = mu * rate - sigma0;
+        for t in [tau, 2e-3] {
+            let (s, x, v) = stretch_end(&sc, heun, 1e-5, t);
+            let err = (s - exact(t)).abs();
+            let bound = heun_bound(t, 1e-5, tau, jump);
+            eprintln!("maxwell stretch, sigma0 = {sigma0}: t = {t:e}: sigma = {s}, exact {}, error {err:e}, bound {bound:e}", exact(t));
+            assert!(err < bound && err > 0.5 * bound / 1.1, "t = {t}: error {err:e}, Heun bound {bound:e}");
+            // Position: Heun on x' = ε̇x, relative error ≈ n (ε̇h)³/6; strain rate to round-off.
+            assert!((x / (l0 * (rate * t).exp()) - 1.0).abs() < 1.1 * (t / 1e-5) * (rate * 1e-5f64).powi(3) / 6.0 + 1e-14, "x = {x}");
+            assert!((v / x / rate - 1.0).abs() < 1e-13, "v/x = {}", v / x);
+        }
+    }
+    sc.material.nozzle_stress = 0.0;
+    let errs: Vec<f64> = [1e-5, 5e-6, 2.5e-6].iter().map(|&h| (stretch_end(&sc, heun, h, tau).0 - mu * rate * (1.0 - (-1.0f64).exp())).abs()).collect();
+    for w in errs.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        eprintln!("maxwell stretch: error {:e} -> {:e}, order {order:.4}", w[0], w[1]);
+        assert!((order - 2.0).abs() < 0.05, "observed order {order}");
+    }
+}
+
+/// Every noiseless scheme integrates the stretched element, at dt = 1e-5 s, t = τ: the
+/// first-order ones (EM, and Milstein, which is EM without noise) within their O(h) bound
+/// `(t/τ)(h/τ)/2 e^{−t/τ}|σ∞|`; the others within Heun's O(h²) bound: on a linear scalar ODE
+/// every second-order two-stage Runge–Kutta method has Heun's `R(z) = 1 + z + z²/2` (Platen
+/// and SRA1 without noise, and JETSPIN's stress corrector), and SRA3 is third order.
+#[test]
+fn every_scheme_integrates_the_stretched_element() {
+    let sc = scene("maxwell-stretch.toml");
+    let (mu, rate, tau, h) = (2.0, 100.0, 4e-4, 1e-5);
+    let exact = mu * rate * (1.0 - (-1.0f64).exp());
+    for s in [
+        JetScheme::Legacy,
+        JetScheme::Generic(SchemeName::Em),
+        JetScheme::Generic(SchemeName::Milstein),
+        JetScheme::Generic(SchemeName::Platen15),
+        JetScheme::Generic(SchemeName::Sra1),
+        JetScheme::Generic(SchemeName::Sra3),
+        JetScheme::Generic(SchemeName::HeunWeak2),
+    ] {
+        let err = (stretch_end(&sc, s, h, tau).0 - exact).abs();
+        let first = matches!(s, JetScheme::Generic(SchemeName::Em | SchemeName::Milstein));
+        let bound = if first { 1.1 * (h / tau) / 2.0 * (-1.0f64).exp() * mu * rate } else { heun_bound(tau, h, tau, mu * rate) };
+        eprintln!("{}: error {err:e}, bound {bound:e}", s.name());
+        assert!(err < bound, "{}: error {err:e}, bound {bound:e}", s.name());
+    }
+}
+
+/// Kelvin–Voigt (JETSPIN's rate law) under the imposed stretch: `σ̇ = G ε̇ + μ ε̇²` is constant,
+/// so `σ(t) = σ₀ + (G ε̇ + μ ε̇²) t`, and Heun is exact up to round-off (1e-12 relative over
+/// 200 steps) because its state stays on the eigenvector (`l̇/l = ε̇` exactly). JETSPIN's
+/// scheme is not exact: its trapezoid position update with the new velocity moves `v/x` off
+/// `ε̇` by `−(ε̇h)³/4` per step, so the `G l̇/l` term errs by at most
+/// `G ε̇ t · (t/h)(ε̇h)³/4` (5e-5 Pa here). Its stress corrector is a full drift evaluation
+/// under Kelvin–Voigt: 4 per step.
+#[test]
+fn kelvin_voigt_stretch_is_linear_in_time() {
+    let mut sc = scene("kelvin-voigt-stretch.toml");
+    sc.material.nozzle_stress = 30.0;
+    let (g, mu, rate, h, t) = (5000.0, 2.0, 100.0, 1e-5, 2e-3);
+    let want = 30.0 + (g * rate + mu * rate * rate) * t;
+    let (sig, _, _) = stretch_end(&sc, JetScheme::Generic(SchemeName::HeunWeak2), h, t);
+    assert!((sig - want).abs() < 1e-12 * want, "heun: {sig} vs {want}");
+    let (sig, _, _) = stretch_end(&sc, JetScheme::Legacy, h, t);
+    let bound = g * rate * t * (t / h) * (rate * h).powi(3) / 4.0;
+    assert!((sig - want).abs() < bound, "legacy: {sig} vs {want}, bound {bound:e}");
+    let r = run::run(&sc, &cfg(JetScheme::Legacy, 1e-5, 1e-4, 1), None, &|_| {}).unwrap();
+    assert_eq!(r.drift_evals, 4 * r.steps);
+}
+
+/// `run` with an output directory on the stretch scene writes the time series, whose leading
+/// bead follows `x = l₀ e^{ε̇t}` and whose stress column the exact Maxwell stress at every
+/// printed time; x within Heun's error on `x' = ε̇x`,
+/// `(t/h)(ε̇h)³/6` relative (1.7e-9 at t = 1e-4 s); columns are found by name.
+#[test]
+fn stretch_run_writes_its_timeseries() {
+    let sc = scene("maxwell-stretch.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-stretch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut c = RunConfig::from_scene(&sc, None, None, None, None).unwrap();
+    c.print_every = 1e-4;
+    let r = run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
+    assert_eq!(r.steps, 200);
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ct, cx, cs) = (col("t"), col("x_lead"), col("stress_lead_pa"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect()).collect();
+    assert_eq!(rows.len(), 21, "t = 0 and 20 rows");
+    for row in &rows {
+        let want = 2e-4 * (100.0 * row[ct]).exp();
+        let bound = 1.1 * (row[ct] / 1e-5) * 1e-9 / 6.0 + 1e-14;
+        assert!((row[cx] / want - 1.0).abs() < bound, "t = {}: x = {} vs {want}", row[ct], row[cx]);
+        // σ = μ ε̇ (1 − e^{−t/τ}) (σ₀ = 0, μ ε̇ = 200 Pa, τ = 4e-4 s), within Heun's leading
+        // global error (t/τ)(h/τ)² e^{−t/τ} |σ∞ − σ₀| / 6 plus 10 % (see the stress tests).
+        let tau = 4e-4;
+        let sig = 200.0 * (1.0 - (-row[ct] / tau).exp());
+        let sbound = 1.1 * (row[ct] / tau) * (1e-5f64 / tau).powi(2) * (-row[ct] / tau).exp() * 200.0 / 6.0 + 1e-9;
+        assert!((row[cs] - sig).abs() <= sbound, "t = {}: σ = {} vs {sig} (bound {sbound})", row[ct], row[cs]);
+    }
+}
+
+/// Kelvin–Voigt on the jet with insertions, through every noiseless scheme (generic schemes
+/// with one drift evaluation per stage, and JETSPIN's, whose stress corrector calls
+/// `stress_rate`, a full drift under Kelvin–Voigt), and with drag and lift but no noise: the
+/// runs stay finite and insert beads.
+#[test]
+fn kelvin_voigt_jet_runs_with_every_noiseless_scheme() {
+    let kv = Some(jetsde::jet::scene::ViscoelasticTable { model: jetsde::jet::scene::StressModel::KelvinVoigt });
+    let mut sc = scene("no-air-jet.toml");
+    sc.spec.forces.viscoelastic = kv.clone();
+    for s in [JetScheme::Legacy, JetScheme::Generic(SchemeName::Em), JetScheme::Generic(SchemeName::Sra3), JetScheme::Generic(SchemeName::HeunWeak2)] {
+        let r = run::run(&sc, &cfg(s, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
+        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.name(), r.last);
+    }
+    let mut air = scene("paper-case-2.toml");
+    air.spec.forces.noise = None;
+    air.spec.forces.viscoelastic = kv;
+    let r = run::run(&air, &cfg(JetScheme::Legacy, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
+    assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{:?}", r.last);
 }

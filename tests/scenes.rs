@@ -74,3 +74,22 @@ fn bad_scenes_fail_with_their_pinned_message() {
     }
     assert!(n >= 9);
 }
+
+/// Kelvin–Voigt is refused only together with noise (model.md §4.6; the reason is in
+/// `Scene::check_combinations`), also on a scene edited in code after loading, which
+/// `JetModel::from_scene` re-checks; drag and lift without noise are allowed.
+#[test]
+fn kelvin_voigt_is_refused_with_noise_only() {
+    use jetsde::jet::scene::{StressModel, ViscoelasticTable};
+    let mut s = Scene::load(scenes_dir().join("paper-case-2.toml")).unwrap();
+    s.spec.forces.viscoelastic = Some(ViscoelasticTable { model: StressModel::KelvinVoigt });
+    let e = s.check_combinations().unwrap_err().to_string();
+    assert!(e.contains("forces.viscoelastic.model") && e.contains("[forces.noise]") && e.contains("paper-case-2.toml"), "{e}");
+    let e = jetsde::jet::model::JetModel::from_scene(&s, 1, 0).unwrap_err().to_string();
+    assert!(e.contains("kelvin-voigt"), "{e}");
+    s.spec.forces.noise = None;
+    assert!(s.spec.forces.drag.is_some() && s.spec.forces.lift.is_some());
+    s.check_combinations().unwrap();
+    let k = Scene::load(scenes_dir().join("kelvin-voigt-stretch.toml")).unwrap();
+    assert_eq!(k.spec.forces.viscoelastic.map(|v| v.model), Some(StressModel::KelvinVoigt));
+}

@@ -10,7 +10,7 @@
 //! for Platen and 1.35 for SRA1 with F = 0, v₀ = 0).
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
-use crate::sde::{ConstantNoise, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Exponent of the drag law beyond linear.
 pub const DRAG_EXPONENT: f64 = 0.19;
@@ -94,6 +94,45 @@ impl Sde for DragLangevin {
     }
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        Some(self)
+    }
+}
+
+/// `∂a/∂v = −1.19 γ |v|^{0.19}` (continuous, zero at the kink `v = 0`).
+impl DriftJacobian for DragLangevin {
+    fn drift_jacobian(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = -(1.0 + DRAG_EXPONENT) * self.gamma * x[0].abs().powf(DRAG_EXPONENT);
+    }
+}
+
+impl DragLangevin {
+    /// The exact flow of the drag alone, `dv/ds = −γ|v|^{0.19}v`, over a time `s ≥ 0`:
+    /// `|v|^{−0.19}` grows linearly at the rate `0.19γ`, so
+    /// `v(s) = sgn(v₀)(|v₀|^{−0.19} + 0.19γs)^{−1/0.19}`, and `v₀ = 0` stays 0
+    /// (methods.md §1.11, the D step of BAOAB-J).
+    pub fn drag_flow(&self, v0: f64, s: f64) -> f64 {
+        if v0 == 0.0 {
+            return 0.0;
+        }
+        let p = DRAG_EXPONENT;
+        v0.signum() * (v0.abs().powf(-p) + p * self.gamma * s).powf(-1.0 / p)
+    }
+}
+
+/// The constant force `F` is the conservative part, the drag the dissipative one (exact
+/// flow [`DragLangevin::drag_flow`]); there are no positions.
+impl KineticSplit for DragLangevin {
+    fn conservative(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out[0] = self.force;
+    }
+    fn advect(&self, _t: f64, _s: f64, _x: &mut [f64]) {}
+    fn dissipate(&self, _t: f64, s: f64, x: &mut [f64]) {
+        x[0] = self.drag_flow(x[0], s);
     }
 }
 

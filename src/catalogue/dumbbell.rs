@@ -7,7 +7,7 @@
 //! τ = 1 (G = 1), f = 1, zero start, T = 2. Exact transient moments from the linear form.
 
 use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
-use crate::sde::{ConstantNoise, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Linear Maxwell dumbbell.
 #[derive(Debug, Clone)]
@@ -61,6 +61,36 @@ impl Sde for Dumbbell {
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
     }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for Dumbbell {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&[0.0, 1.0, 0.0, 0.0, 0.0, -self.k1, 0.0, self.k2, -1.0 / self.tau]);
+    }
+}
+
+/// The jet's splitting in its smallest setting: conservative `f − k₁σ` on `v`; kinematic
+/// `x += s v` with the stress following exactly at frozen `v`,
+/// `σ ← e^{−s/τ}σ + k₂vτ(1 − e^{−s/τ})` (the exponential update of methods.md §1.11); no
+/// velocity-dependent force on `v`, so D is the identity.
+impl KineticSplit for Dumbbell {
+    fn conservative(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = self.force - self.k1 * x[2];
+        out[2] = 0.0;
+    }
+    fn advect(&self, _t: f64, s: f64, x: &mut [f64]) {
+        x[0] += s * x[1];
+        let e = (-s / self.tau).exp();
+        x[2] = e * x[2] - self.k2 * x[1] * self.tau * (-s / self.tau).exp_m1();
+    }
+    fn dissipate(&self, _t: f64, _s: f64, _x: &mut [f64]) {}
 }
 
 impl TestProblem for Dumbbell {

@@ -4,7 +4,7 @@
 //! reference. `E X = X₀e^{λt}`, `E X² = X₀²e^{(2λ+μ²)t}`.
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
-use crate::sde::{LinearDiagonalNoise, NoiseKind, Sde};
+use crate::sde::{DriftJacobian, LinearDiagonalNoise, NoiseKind, Sde};
 
 /// Geometric Brownian motion.
 #[derive(Debug, Clone)]
@@ -61,6 +61,15 @@ impl Sde for Gbm {
     }
     fn diffusion(&self) -> &LinearDiagonalNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for Gbm {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out[0] = self.lambda;
     }
 }
 

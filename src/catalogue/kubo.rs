@@ -5,7 +5,7 @@
 //! `E X = e^{−σ²t/2}(cos ωt, sin ωt)`.
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
-use crate::sde::{LinearNoise, NoiseKind, Sde};
+use crate::sde::{DriftJacobian, LinearNoise, NoiseKind, Sde};
 
 /// Kubo oscillator.
 #[derive(Debug, Clone)]
@@ -44,6 +44,16 @@ impl Sde for Kubo {
     }
     fn diffusion(&self) -> &LinearNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for Kubo {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        let c = 0.5 * self.sigma * self.sigma;
+        out.copy_from_slice(&[-c, -self.omega, self.omega, -c]);
     }
 }
 

@@ -8,7 +8,7 @@
 //! deterministic order.
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
-use crate::sde::{ConstantNoise, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, NoiseKind, Sde};
 
 /// Maxwell element under oscillatory imposed strain.
 #[derive(Debug, Clone)]
@@ -59,6 +59,15 @@ impl Sde for Maxwell {
     }
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for Maxwell {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out[0] = -1.0 / self.tau;
     }
 }
 

@@ -10,7 +10,7 @@
 //! asymptotic regime for every scheme. Stationary density `∝ exp((X²/2 − X⁴/4)·2/σ²)`.
 
 use super::{ProblemInfo, StrongReference, Structure, TestProblem};
-use crate::sde::{ConstantNoise, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, NoiseKind, Sde};
 
 /// Double-well potential with additive noise.
 #[derive(Debug, Clone)]
@@ -44,6 +44,15 @@ impl Sde for DoubleWell {
     }
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for DoubleWell {
+    fn drift_jacobian(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = 1.0 - 3.0 * x[0] * x[0];
     }
 }
 

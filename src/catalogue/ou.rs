@@ -5,7 +5,7 @@
 //! path, not only `W(T)`).
 
 use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
-use crate::sde::{ConstantNoise, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Ornstein–Uhlenbeck process.
 #[derive(Debug, Clone)]
@@ -68,6 +68,30 @@ impl Sde for Ou {
     }
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for Ou {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out[0] = self.lambda;
+    }
+}
+
+/// OU as a "velocity" with linear drag λ: no conservative or kinematic part, and the exact
+/// dissipative flow `X ← e^{λs} X`. BAOAB-J is then `X_{n+1} = e^{λh}X_n + e^{λh/2}σΔW`.
+impl KineticSplit for Ou {
+    fn conservative(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+    fn advect(&self, _t: f64, _s: f64, _x: &mut [f64]) {}
+    fn dissipate(&self, _t: f64, s: f64, x: &mut [f64]) {
+        x[0] *= (self.lambda * s).exp();
     }
 }
 
@@ -149,6 +173,36 @@ impl Sde for OuBeads {
     }
     fn noise_groups(&self) -> Option<&crate::sde::NoiseGroups> {
         Some(&self.groups)
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        Some(self)
+    }
+}
+
+impl DriftJacobian for OuBeads {
+    fn drift_jacobian(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        let d = x.len();
+        out.fill(0.0);
+        for i in 0..d {
+            out[i * d + i] = self.lambda;
+        }
+    }
+}
+
+/// As [`Ou`]: every component a velocity with linear drag, exact flow `e^{λs}`.
+impl KineticSplit for OuBeads {
+    fn conservative(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+    }
+    fn advect(&self, _t: f64, _s: f64, _x: &mut [f64]) {}
+    fn dissipate(&self, _t: f64, s: f64, x: &mut [f64]) {
+        let f = (self.lambda * s).exp();
+        for v in x.iter_mut() {
+            *v *= f;
+        }
     }
 }
 

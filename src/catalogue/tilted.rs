@@ -11,7 +11,7 @@
 //! bead `k`.
 
 use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
-use crate::sde::{ConstantNoise, NoiseGroups, NoiseKind, Sde};
+use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseGroups, NoiseKind, Sde};
 
 /// Tilted-drag beads.
 #[derive(Debug, Clone)]
@@ -98,6 +98,86 @@ impl Sde for TiltedDrag {
     }
     fn noise_groups(&self) -> Option<&NoiseGroups> {
         self.groups.as_ref()
+    }
+    fn jacobian(&self) -> Option<&dyn DriftJacobian> {
+        Some(self)
+    }
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        Some(self)
+    }
+}
+
+/// Constant (the drift is linear): `∂ṙ/∂v = I`; `∂v̇_k/∂r` from the trap and the springs;
+/// `∂v̇_k/∂v_k = −c t_k t_kᵀ`.
+impl DriftJacobian for TiltedDrag {
+    fn drift_jacobian(&self, _t: f64, _x: &[f64], out: &mut [f64]) {
+        let n = self.beads();
+        let d = 4 * n;
+        out.fill(0.0);
+        let w2 = self.omega * self.omega;
+        for k in 0..n {
+            let (tx, ty) = self.tangents[k];
+            let tk = [tx, ty];
+            for g in 0..2 {
+                let ri = 2 * k + g;
+                let vi = 2 * n + 2 * k + g;
+                out[ri * d + vi] = 1.0;
+                let mut diag = -w2;
+                if k > 0 {
+                    out[vi * d + 2 * (k - 1) + g] = self.kappa;
+                    diag -= self.kappa;
+                }
+                if k + 1 < n {
+                    out[vi * d + 2 * (k + 1) + g] = self.kappa;
+                    diag -= self.kappa;
+                }
+                out[vi * d + ri] = diag;
+                for (q, tq) in tk.iter().enumerate() {
+                    out[vi * d + 2 * n + 2 * k + q] = -self.c * tk[g] * tq;
+                }
+            }
+        }
+    }
+}
+
+/// Conservative: the trap and the springs (positions only); kinematic: `r += s v`;
+/// dissipative: the drag along `t_k`, exact flow `u ← e^{−cs}u` for `u = t_k·v_k`.
+impl KineticSplit for TiltedDrag {
+    fn conservative(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.beads();
+        let w2 = self.omega * self.omega;
+        for k in 0..n {
+            for g in 0..2 {
+                let r = |j: usize| x[2 * j + g];
+                let mut f = -w2 * r(k);
+                if k > 0 {
+                    f += self.kappa * (r(k - 1) - r(k));
+                }
+                if k + 1 < n {
+                    f += self.kappa * (r(k + 1) - r(k));
+                }
+                out[2 * k + g] = 0.0;
+                out[2 * n + 2 * k + g] = f;
+            }
+        }
+    }
+    fn advect(&self, _t: f64, s: f64, x: &mut [f64]) {
+        let m = 2 * self.beads();
+        let (r, v) = x.split_at_mut(m);
+        for (ri, vi) in r.iter_mut().zip(v.iter()) {
+            *ri += s * vi;
+        }
+    }
+    fn dissipate(&self, _t: f64, s: f64, x: &mut [f64]) {
+        let n = self.beads();
+        let f = (-self.c * s).exp() - 1.0;
+        for k in 0..n {
+            let (tx, ty) = self.tangents[k];
+            let i = 2 * n + 2 * k;
+            let u = tx * x[i] + ty * x[i + 1];
+            x[i] += f * u * tx;
+            x[i + 1] += f * u * ty;
+        }
     }
 }
 

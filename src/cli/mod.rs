@@ -1,5 +1,9 @@
 //! The `jetsde` command line.
 
+mod import;
+
+mod stability;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -49,8 +53,11 @@ enum Command {
     /// Run one jet trajectory of a scene (see experiments/scenes/).
     ///
     /// Writes DIR/timeseries.csv (flushed as the run goes), DIR/result.json (first hit, final
-    /// observables, nozzle phase), DIR/meta.json and the final snapshot as DIR/final.xyz (VMD)
-    /// and DIR/final.vtk (ParaView polyline).
+    /// observables, stationary means, nozzle phase), DIR/meta.json and the final snapshot as
+    /// DIR/final.xyz (VMD) and DIR/final.vtk (ParaView polyline). The scene's [outputs] add
+    /// the late observables after t_first + after_first_hit_s (stationary.csv, profiles.csv,
+    /// density.csv/.vtk, deposition.csv, fibre_radius.csv and SVGs) and
+    /// DIR/snapshots/frame_NNNNNN.{xyz,vtk} every [outputs.snapshots] every_s.
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
@@ -73,11 +80,16 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Run an ensemble of independent trajectories of a scene to their first hit of the
-    /// collector (in parallel), as the paper's Table 2.
+    /// Run an ensemble of independent trajectories of a scene (in parallel): to their first
+    /// hit of the collector (the paper's Table 2), or to an end time with the late
+    /// observables of the scene's [outputs] (Table 3, profiles, density, deposition, fibre
+    /// radius) merged over the trajectories.
     ///
-    /// Writes DIR/first_hit.csv (trajectory,t_first,v_jet,lambda,tortuosity,... written as each
-    /// trajectory finishes), DIR/summary.csv (mean, sd, se of each observable) and DIR/meta.json.
+    /// Writes DIR/first_hit.csv (trajectory,t_first,v_jet,lambda,tortuosity,y,z,phase,v_jet_x,
+    /// a row the moment each trajectory hits), DIR/summary.csv (observable,unit,mean,sd,se,
+    /// trajectories,samples: first-hit rows with the SD between trajectories; stationary rows
+    /// with the SD of all samples pooled, the paper's "standard deviation of distribution"),
+    /// DIR/stationary_trajectories.csv, the merged late-observable files and DIR/meta.json.
     Ensemble {
         /// Scene file (TOML).
         scene: PathBuf,
@@ -90,7 +102,9 @@ enum Command {
         /// Time step in seconds (default: the scene's run.dt_s).
         #[arg(long)]
         dt: Option<f64>,
-        /// Only `first-hit` is supported for ensembles so far.
+        /// first-hit (Table 2), or an end time in seconds: every trajectory runs to it and
+        /// the scene's [outputs] late observables (stationary Θ, λ, Λ of Table 3, profiles,
+        /// density, deposition, fibre radius) are merged over the ensemble.
         #[arg(long, default_value = "first-hit")]
         until: String,
         /// Seed (default: the scene's run.seed).
@@ -105,6 +119,40 @@ enum Command {
         #[command(subcommand)]
         action: SceneCmd,
     },
+    /// Convert a JETSPIN input file (CGS units, keyword format) into a scene file (SI TOML).
+    ///
+    /// The mapping decisions are written as comments at the top of the scene. Unknown keywords
+    /// are errors naming the line; physics jetsde does not model and JETSPIN's developer-only
+    /// options are refused by name.
+    /// Example: jetsde import-jetspin ../shared/jetspin/input-4/input.dat -o case.toml
+    ImportJetspin {
+        /// JETSPIN input file (e.g. input.dat).
+        input: PathBuf,
+        /// Scene file to write.
+        #[arg(short = 'o', long)]
+        out: PathBuf,
+        /// Convention set: jetspin-1.20 (the paper's), jetspin-1.21, physical. The input does
+        /// not say which JETSPIN version it was written for.
+        #[arg(long, default_value = "jetspin-1.20")]
+        conventions: String,
+        /// Scene name (default: the file stem, or the directory's name for input.dat).
+        #[arg(long)]
+        name: Option<String>,
+        /// Import inputs that use multiple time stepping, dynamic refinement or a 1-D Coulomb
+        /// cutoff below h, dropping them (noted in the scene); refused otherwise.
+        #[arg(long)]
+        drop_unsupported: bool,
+    },
+    /// Mean-square stability regions and stiff-OU stationary variances of every scheme,
+    /// measured by simulation and set against the closed forms.
+    ///
+    /// Writes DIR/ms_region.csv (scheme,lambda_h,mu2_h,measured_stable,analytic_stable,
+    /// er2_measured,er2_se,er2_analytic,decided: one row per grid point), one
+    /// DIR/ms_region_<scheme>.svg per scheme, DIR/ou_variance.csv (scheme,lambda_h,
+    /// ratio_measured,ci_low,ci_high,ratio_analytic,diverged,...), DIR/ou_variance.svg and
+    /// DIR/meta.json. The default grid runs in well under a minute on 2 cores.
+    /// Example: jetsde stability --out out/stability
+    Stability(stability::StabilityArgs),
     /// The showcase study that `jetsde` with no arguments runs.
     Showcase {
         /// Output directory.
@@ -206,10 +254,14 @@ pub fn main() -> std::process::ExitCode {
         }
         Some(Command::Convergence(a)) => convergence(&a).map(|_| ()),
         Some(Command::WorkPrecision(a)) => work_precision(&a),
+        Some(Command::Stability(a)) => stability::run(&a),
         Some(Command::Run { scene, scheme, dt, until, seed, print_every, out }) => {
             run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &out)
         }
         Some(Command::Scene { action: SceneCmd::Show { scene } }) => scene_show(&scene),
+        Some(Command::ImportJetspin { input, out, conventions, name, drop_unsupported }) => {
+            import::import_jetspin(&input, &out, &conventions, name.as_deref(), drop_unsupported)
+        }
         Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, out }) => {
             ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &out)
         }
@@ -428,7 +480,7 @@ fn list() {
     println!("Problems (jetsde convergence --problem NAME):");
     for p in catalogue::all() {
         let i = p.info();
-        let compat: Vec<&str> = SchemeName::ALL.iter().filter(|s| p.check_scheme(**s).is_ok()).map(|s| s.as_str()).collect();
+        let compat: Vec<String> = SchemeName::EVERY.iter().filter(|s| p.check_scheme(**s).is_ok()).map(|s| s.to_string()).collect();
         println!("  {:<16} {}", i.name, i.title);
         println!(
             "  {:<16} [{}; noise {}{}; strong reference: {}; T = {}; schemes: {}]",
@@ -450,15 +502,15 @@ fn list() {
     println!();
     println!("Schemes (--schemes a,b,...):");
     println!(
-        "  {:<11} {:<34} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
+        "  {:<16} {:<46} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
         "name", "title", "str.add", "str.diag", "weak.add", "ode", "dZ", "est", "drift evals/step"
     );
     let o = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_else(|| "-".into());
-    for s in SchemeName::ALL {
+    for s in SchemeName::EVERY {
         let m = s.meta();
         println!(
-            "  {:<11} {:<34} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
-            m.name,
+            "  {:<16} {:<46} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
+            s.to_string(),
             m.title,
             o(m.strong_additive),
             o(m.strong_diagonal),
@@ -551,6 +603,9 @@ fn run_scene(
             sc.spec.name, res.last.t, res.last.n, res.last.lambda, res.steps
         ),
     }
+    if let Some(late) = &res.late {
+        print_stationary(late);
+    }
     Ok(())
 }
 
@@ -609,19 +664,20 @@ fn scene_show(scene: &Path) -> Result<()> {
 fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, out: &Path) -> Result<()> {
     use crate::jet::{run, scene::Scene};
     let start = Instant::now();
-    if until != "first-hit" {
-        return Err(Error::invalid("--until", until, "ensembles support only first-hit so far"));
-    }
     if trajectories == 0 {
         return Err(Error::invalid("--trajectories", 0, "need at least 1"));
     }
     let sc = Scene::load(scene)?;
-    let cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some("first-hit"), seed)?;
+    let cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some(until), seed)?;
+    // A first-hit ensemble never opens the late window; that is the point of it, no note.
+    if sc.spec.outputs.as_ref().is_some_and(|o| o.snapshots.is_some()) {
+        eprintln!("note: [outputs.snapshots] is written by `jetsde run` only, not per ensemble trajectory");
+    }
     make_dir(out)?;
     let pb = Progress::bar(trajectories, format!("{} x{}", sc.spec.name, trajectories));
-    let hits = run::ensemble(&sc, &cfg, trajectories, out, &|| pb.inc(1));
+    let res = run::ensemble(&sc, &cfg, trajectories, out, &|| pb.inc(1));
     pb.finish();
-    let hits = hits?;
+    let res = res?;
     let meta = serde_json::json!({
         "command": "ensemble",
         "scene": scene.display().to_string(),
@@ -629,14 +685,35 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         "scheme": cfg.scheme.name(),
         "dt": cfg.dt,
         "seed": cfg.seed,
+        "until": until,
         "trajectories": trajectories,
         "run": report::run_facts(start.elapsed().as_secs_f64()),
     });
     report::write_json(out.join("meta.json"), &meta)?;
+    let hits = &res.hits;
     let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
     let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));
-    println!("{} ({} trajectories, {}, dt = {:e} s):", sc.spec.name, trajectories, cfg.scheme.name(), cfg.dt);
+    println!("{} ({} trajectories, {} hit the collector, {}, dt = {:e} s):", sc.spec.name, trajectories, hits.len(), cfg.scheme.name(), cfg.dt);
     println!("  t_first = {:.4e} ± {:.1e} s   v_jet = {:.2} ± {:.2} m/s   lambda = {:.1} ± {:.1} cm   Lambda = {:.2} ± {:.2}",
         t.mean, t.sd, v.mean, v.sd, 100.0 * l.mean, 100.0 * l.sd, q.mean, q.sd);
+    if let Some(late) = &res.late {
+        print_stationary(late);
+    }
     Ok(())
+}
+
+/// The stationary rows (Table 3 layout), with a warning when the window saw nothing.
+fn print_stationary(late: &crate::jet::observables::Observations) {
+    if late.samples == 0 {
+        eprintln!("warning: the stationary window never opened (the run ended before t_first + outputs.after_first_hit_s); no late observables were sampled");
+        return;
+    }
+    let rows = late.stationary_rows();
+    if !rows.is_empty() {
+        println!("  stationary (mean ± pooled SD; {} samples):", late.samples);
+        for (name, unit, mean, sd, _, _, _) in rows {
+            let (k, u) = if unit == "m" { (100.0, "cm") } else { (1.0, unit) };
+            println!("    {name} = {:.4} ± {:.4} {u}", k * mean, k * sd);
+        }
+    }
 }

@@ -18,7 +18,11 @@
 //! on T11. Deterministically it is a second-order Runge–Kutta method.
 //!
 //! # Cost
-//! Three full drift evaluations plus one stress-rate evaluation (no Coulomb) per step.
+//! Three full drift evaluations plus one stress-rate evaluation (no Coulomb) per step. Under
+//! Kelvin–Voigt the stress rate needs the accelerations at the corrector state, so it is a
+//! fourth full drift evaluation (JETSPIN itself refuses Kelvin–Voigt with this integrator;
+//! jetsde allows it because Kelvin–Voigt is refused with noise, where this scheme reduces to a
+//! deterministic second-order Runge–Kutta method).
 //!
 //! # Requirements
 //! The jet model (its state layout `[r | v | σ]`).
@@ -31,6 +35,7 @@
 //! JETSPIN `integrator_mod.f90`, subroutine `platen` (v1.20); Kloeden & Platen §11.2.
 
 use super::model::JetModel;
+use super::scene::StressModel;
 use crate::scheme::{Scheme, SchemeMeta};
 use crate::sde::{NoiseKind, Sde};
 
@@ -62,6 +67,8 @@ pub struct LegacyJetspin {
     y: Vec<f64>,
     b: Vec<f64>,
     srate: Vec<f64>,
+    /// Kelvin–Voigt stress: the corrector's stress rate is a full drift evaluation.
+    kv: bool,
 }
 
 impl LegacyJetspin {
@@ -75,6 +82,7 @@ impl LegacyJetspin {
             y: vec![0.0; d],
             b: vec![0.0; d],
             srate: vec![0.0; model.n()],
+            kv: model.terms.viscoelastic == Some(StressModel::KelvinVoigt),
         }
     }
 }
@@ -84,7 +92,7 @@ impl Scheme<JetModel> for LegacyJetspin {
         &META
     }
     fn drift_evals_per_step(&self) -> usize {
-        3
+        3 + self.kv as usize
     }
     fn step(&mut self, model: &JetModel, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]) {
         use crate::sde::Diffusion;

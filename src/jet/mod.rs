@@ -6,8 +6,10 @@
 
 pub mod coulomb;
 pub mod export;
+pub mod import;
 pub mod legacy;
 pub mod model;
+pub mod observables;
 pub mod params;
 pub mod run;
 pub mod scene;

@@ -20,7 +20,26 @@
 //! cross-section `(√A_k + √A_{k+1})²/4`; the leading bead has no curvature terms and only its
 //! upstream element. Frozen beads have zero derivatives and no charge in the Coulomb sum.
 //!
-//! Stress: `σ̇_k = G l̇_k/l_k − σ_k/τ` (Maxwell) for every non-frozen bead.
+//! # Stress (model.md §4.6), for every non-frozen bead
+//! * Maxwell: `σ̇_k = G l̇_k/l_k − σ_k/τ`, `τ = μ/G`.
+//! * Kelvin–Voigt: `σ̇_k = G l̇_k/l_k + μ l̈_k/l_k` with `l̈_k ≈ (a_k − a_{k−1})·t_k`, the
+//!   accelerations of the *same* drift evaluation (computed first; explicit, as JETSPIN).
+//!   The sign is `+`, as JETSPIN's code (and manual eq. 2.7); the manual's eq. 2.28 has `−`
+//!   (model.md §5 row 15). `(a_k − a_{k−1})·t_k` is `l̈` without the transverse term
+//!   `(|v_k − v_{k−1}|² − l̇_k²)/l_k`, again as JETSPIN; it is exact for motion along the
+//!   segment. The law is the rate form of `σ = G ε + μ ε̇` with the reference length updated
+//!   to the current `l` (`dσ = G dl/l + μ dl̇/l`); it is *not* the derivative of the Hencky
+//!   form `σ = G ln(l/l₀) + μ l̇/l`, from which it differs by `μ (l̇/l)²`.
+//!
+//! # Imposed stretch (methods.md T7)
+//! With `[imposed_stretch] strain_rate_s = ε̇` the model is one segment from the nozzle
+//! point at rest at the origin to bead 1, whose motion is prescribed: the drift gives
+//! `ṙ = v`, `v̇ = ε̇² r` (no force is evaluated), started on the eigenvector
+//! `r = l_step x̂`, `v = ε̇ l_step x̂`, so `r(t) = l_step e^{ε̇t} x̂`; a Runge–Kutta step maps
+//! an eigenvector of a linear system to a multiple of itself, so `l̇/l = ε̇` and
+//! `l̈/l = ε̇²` hold in the integrated state to round-off, and the stress equation the scheme
+//! integrates is exactly `σ̇ = G ε̇ − σ/τ` (Maxwell) or `σ̇ = G ε̇ + μ ε̇²` (Kelvin–Voigt),
+//! through the same geometry and stress code as the jet.
 
 use std::sync::Mutex;
 
@@ -28,7 +47,7 @@ use nalgebra::Vector3;
 
 use super::coulomb::{Coulomb, Kernel};
 use super::params::{
-    Air, COULOMB_K, Conventions, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
+    Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
 };
 use super::scene::{Scene, StressModel};
 use crate::error::{Error, Result};
@@ -69,6 +88,12 @@ impl Nozzle {
             v.z -= wa * self.phase.cos();
         }
         v
+    }
+
+    /// Acceleration `(0, −ω² y, −ω² z)`, the same under both velocity conventions (the
+    /// JETSPIN offset is constant); the upstream `a` of segment 1 in the Kelvin–Voigt `l̈`.
+    pub fn acceleration(&self, t: f64) -> V3 {
+        -self.position(t) * (self.omega * self.omega)
     }
 }
 
@@ -172,10 +197,15 @@ pub struct JetModel {
     pub next_id: u64,
     /// Tension-only clipping in force.
     clip: bool,
+    /// Imposed strain rate ε̇ (1/s) of the prescribed single element, if any.
+    stretch: Option<f64>,
     coulomb: Coulomb,
     noise: ConstantNoise,
     groups: NoiseGroups,
     scratch: Mutex<Scratch>,
+    /// Full drift for [`JetModel::stress_rate`] under Kelvin–Voigt (it needs the
+    /// accelerations); a separate lock from `scratch`, which the drift takes.
+    kv_drift: Mutex<Vec<f64>>,
 }
 
 /// Draw the nozzle phase when the scene does not fix it: `φ = 2π U`, `U` from the keyed
@@ -214,22 +244,9 @@ impl JetModel {
             lift: f.lift.is_some(),
             noise,
         };
-        if scene.spec.imposed_stretch.is_some() {
-            return Err(Error::Scene {
-                file: scene.file.clone(),
-                key: "imposed_stretch".into(),
-                reason: "present: the prescribed-stretch element is not implemented in the jet runner yet \
-                         (the catalogue problem `maxwell` integrates the same stress law)"
-                    .into(),
-            });
-        }
-        if terms.viscoelastic == Some(StressModel::KelvinVoigt) {
-            return Err(Error::Scene {
-                file: scene.file.clone(),
-                key: "forces.viscoelastic.model".into(),
-                reason: "value \"kelvin-voigt\": not implemented yet; use \"maxwell\"".into(),
-            });
-        }
+        // Scene::parse checked these already; repeated for scenes edited in code.
+        scene.check_combinations()?;
+        let stretch = scene.spec.imposed_stretch.as_ref().map(|s| s.strain_rate_s);
         let nozzle = match &scene.spec.perturbation {
             Some(p) => Nozzle {
                 omega: p.frequency_rad_s,
@@ -265,17 +282,20 @@ impl JetModel {
             pending: None,
             next_id: 0,
             clip,
+            stretch,
             coulomb: Coulomb::new(law, Kernel::best()),
             noise: ConstantNoise::none(),
             groups: NoiseGroups { groups: vec![] },
             scratch: Mutex::new(Scratch::default()),
+            kv_drift: Mutex::new(Vec::new()),
         };
         let id = model.take_id();
         model.push_bead_front(id);
         model.rebuild_noise();
         let mut x = vec![0.0; 7];
         x[0] = m.segment_length;
-        x[3] = m.nozzle_velocity;
+        // Imposed stretch: on the growing eigenvector v = ε̇ r (see the module docs).
+        x[3] = stretch.map_or(m.nozzle_velocity, |e| e * m.segment_length);
         x[6] = m.nozzle_stress;
         Ok((model, x))
     }
@@ -287,6 +307,13 @@ impl JetModel {
     pub fn with_beads(scene: &Scene, seed: u64, trajectory: u64, n: usize) -> Result<(Self, Vec<f64>)> {
         if n == 0 {
             return Err(Error::invalid("beads", 0, "need at least one bead"));
+        }
+        if scene.spec.imposed_stretch.is_some() {
+            // The prescribed element is its own initial state (on the stretching eigenvector).
+            if n != 1 {
+                return Err(Error::invalid("beads", n, "an imposed-stretch scene is a single element (one bead)"));
+            }
+            return Self::from_scene(scene, seed, trajectory);
         }
         let (mut model, _) = Self::from_scene(scene, seed, trajectory)?;
         model.beads = Beads::default();
@@ -322,9 +349,11 @@ impl JetModel {
 
     /// Rebuild the diffusion (after a change of the bead set or of a frozen flag): noise on the
     /// three velocity components of every non-frozen bead, `√(2 D_v m*/m_k)`, keyed by id; and
-    /// the three axis groups for grouped Platen.
+    /// the three axis groups for grouped Platen. Also sizes the drift's scratch for the new
+    /// bead count (and a pending bead), so that the drift itself never allocates.
     pub fn rebuild_noise(&mut self) {
         let n = self.beads.len();
+        self.size_scratch(n);
         match self.terms.noise {
             None => {
                 self.noise = ConstantNoise::none();
@@ -346,9 +375,44 @@ impl JetModel {
         }
     }
 
+    /// Grow the scratch arrays to `n` beads plus the nozzle and a pending bead (never shrink:
+    /// a later growth back would allocate inside a step).
+    fn size_scratch(&mut self, n: usize) {
+        let kv = self.terms.viscoelastic == Some(StressModel::KelvinVoigt);
+        let coulomb = self.terms.coulomb;
+        let s = self.scratch.get_mut().unwrap_or_else(|p| p.into_inner());
+        let grow = |v: &mut Vec<f64>, len: usize| {
+            if v.len() < len {
+                v.resize(len, 0.0);
+            }
+        };
+        for v in [&mut s.len, &mut s.ldot, &mut s.area] {
+            grow(v, n + 2);
+        }
+        for v in [&mut s.tan, &mut s.kappa_c] {
+            if v.len() < n + 2 {
+                v.resize(n + 2, V3::zeros());
+            }
+        }
+        if coulomb {
+            for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
+                grow(v, n + 2);
+            }
+        }
+        if kv {
+            let b = self.kv_drift.get_mut().unwrap_or_else(|p| p.into_inner());
+            grow(b, 7 * n);
+        }
+    }
+
     /// Number of jet beads.
     pub fn n(&self) -> usize {
         self.beads.len()
+    }
+
+    /// The imposed strain rate ε̇ (1/s) when the scene prescribes a single stretched element.
+    pub fn imposed_strain_rate(&self) -> Option<f64> {
+        self.stretch
     }
 
     /// Position of the pending bead given bead 1's position and the nozzle's.
@@ -417,9 +481,20 @@ impl JetModel {
     }
 
     /// Stress rate of every non-frozen element for the state `x` at `t`, into `out` (length N):
-    /// `σ̇_k = G l̇_k/l_k − σ_k/τ` (zero without the viscoelastic term and for frozen beads).
+    /// Maxwell `σ̇_k = G l̇_k/l_k − σ_k/τ`; Kelvin–Voigt `σ̇_k = G l̇_k/l_k + μ l̈_k/l_k`
+    /// (module docs), which needs the accelerations at `x`, so it costs one full drift
+    /// evaluation (Coulomb included). Zero without the viscoelastic term and for frozen beads.
     pub fn stress_rate(&self, t: f64, x: &[f64], out: &mut [f64]) {
         let n = self.n();
+        if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) {
+            let mut buf = self.kv_drift.lock().unwrap_or_else(|p| p.into_inner());
+            if buf.len() < 7 * n {
+                buf.resize(7 * n, 0.0); // only if the bead set grew without rebuild_noise
+            }
+            self.drift(t, x, &mut buf[..7 * n]);
+            out[..n].copy_from_slice(&buf[6 * n..7 * n]);
+            return;
+        }
         let (r0, v0) = (self.nozzle.position(t), self.nozzle.velocity(t));
         let g = self.material.elastic_modulus;
         let tau = self.derived.tau;
@@ -448,15 +523,16 @@ impl Sde for JetModel {
         let n = self.n();
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
+        // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
         let resize = |v: &mut Vec<f64>, len: usize| {
-            if v.len() != len {
+            if v.len() < len {
                 v.resize(len, 0.0);
             }
         };
         for v in [&mut s.len, &mut s.ldot, &mut s.area] {
             resize(v, n + 2);
         }
-        if s.tan.len() != n + 2 {
+        if s.tan.len() < n + 2 {
             s.tan.resize(n + 2, V3::zeros());
             s.kappa_c.resize(n + 2, V3::zeros());
         }
@@ -464,8 +540,12 @@ impl Sde for JetModel {
         let d = &self.derived;
         let r0 = self.nozzle.position(t);
         let v0 = self.nozzle.velocity(t);
-        // Geometry of segments 1..=N (index k).
-        for k in 1..=n {
+        // Geometry of segments 1..=N (index k), computed once per evaluation for every term
+        // that reads it; a scene with none of them (e.g. gravity and field only, or the
+        // inverse-square Coulomb sum, which needs no radii) skips it.
+        let tm = &self.terms;
+        let geometry = tm.viscoelastic.is_some() || tm.surface_tension || tm.drag || tm.lift || (tm.coulomb && self.coulomb.law() == CoulombLaw::Softened);
+        for k in (1..=n).filter(|_| geometry) {
             let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
             let e = Self::r(x, k) - rp;
             let l = e.norm();
@@ -510,7 +590,8 @@ impl Sde for JetModel {
             for k in 1..=n {
                 let q = if self.beads.frozen[k - 1] { 0.0 } else { self.beads.charge[k - 1] };
                 // JETSPIN uses a0 for the newest bead (and the one next to a pending bead).
-                let a = if k == 1 { m.nozzle_radius } else { (s.area[k] / std::f64::consts::PI).sqrt() };
+                // (Without the geometry pass the law is 1/R², which reads no radius.)
+                let a = if k == 1 || !geometry { m.nozzle_radius } else { (s.area[k] / std::f64::consts::PI).sqrt() };
                 put(off + k - 1, Self::r(x, k), q, a, s);
             }
             let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
@@ -558,6 +639,15 @@ impl Sde for JetModel {
             for i in 0..3 {
                 out[o + i] = vk[i];
             }
+            if let Some(e) = self.stretch {
+                // Prescribed motion, no forces (module docs).
+                let acc = (Self::r(x, k) - r0) * (e * e);
+                for i in 0..3 {
+                    out[3 * n + o + i] = acc[i];
+                }
+                out[6 * n + k - 1] = 0.0;
+                continue;
+            }
             let mk = self.beads.mass[k - 1];
             let qk = self.beads.charge[k - 1];
             let mut f = V3::zeros();
@@ -598,10 +688,28 @@ impl Sde for JetModel {
             for i in 0..3 {
                 out[3 * n + o + i] = acc[i];
             }
-            out[6 * n + k - 1] = if self.terms.viscoelastic.is_some() {
-                m.elastic_modulus * s.ldot[k] / s.len[k] - x[6 * n + k - 1] / d.tau
-            } else {
-                0.0
+            out[6 * n + k - 1] = 0.0;
+        }
+        // Stress rates after all accelerations: Kelvin–Voigt needs a_k and its upstream a_{k−1}
+        // of this evaluation (frozen beads have a = 0 in `out`, the nozzle its prescribed a).
+        let Some(law) = self.terms.viscoelastic else { return };
+        let a0 = self.nozzle.acceleration(t);
+        for k in 1..=n {
+            if self.beads.frozen[k - 1] {
+                continue;
+            }
+            let elastic = m.elastic_modulus * s.ldot[k] / s.len[k];
+            out[6 * n + k - 1] = match law {
+                StressModel::Maxwell => elastic - x[6 * n + k - 1] / d.tau,
+                StressModel::KelvinVoigt => {
+                    let acc = |j: usize| {
+                        let o = 3 * n + 3 * (j - 1);
+                        V3::new(out[o], out[o + 1], out[o + 2])
+                    };
+                    let up = if k == 1 { a0 } else { acc(k - 1) };
+                    // + sign: JETSPIN's code, not the manual's eq. 2.28 (model.md §4.6).
+                    elastic + m.viscosity * (acc(k) - up).dot(&s.tan[k]) / s.len[k]
+                }
             };
         }
     }

@@ -14,6 +14,7 @@ use std::path::Path;
 
 use super::legacy::LegacyJetspin;
 use super::model::JetModel;
+use super::observables::{Late, Observations, Stationary};
 use super::params::LaunchVelocity;
 use super::scene::{Scene, Until};
 use crate::brownian::{BrownianPath, GridPath, rng::trajectory_key};
@@ -37,10 +38,24 @@ impl JetScheme {
         match s.trim() {
             "legacy-jetspin" => Ok(JetScheme::Legacy),
             "heun" => Ok(JetScheme::Generic(SchemeName::HeunWeak2)),
-            other => SchemeName::parse(other).map(JetScheme::Generic).map_err(|e| match e {
-                Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin") },
-                e => e,
-            }),
+            other => {
+                let name = SchemeName::parse(other).map_err(|e| match e {
+                    Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin") },
+                    e => e,
+                })?;
+                // The drift-implicit schemes would take the jet's Jacobian by finite
+                // differences: 7N drift evaluations of O(N²) each and a dense 7N × 7N LU per
+                // Newton iteration (~0.3 s a step at N = 150). The jet's implicit scheme is
+                // the IMEX-θ split of the stress block (methods.md §1.8), still to come.
+                if matches!(name, SchemeName::ThetaEm(_) | SchemeName::ThetaMilstein(_) | SchemeName::Ssbe | SchemeName::Trapezoidal15) {
+                    return Err(Error::invalid(
+                        "--scheme",
+                        other,
+                        "drift-implicit schemes are not offered on the jet (a dense finite-difference Jacobian of the whole jet per Newton iteration); use an explicit scheme, baoab-j, or legacy-jetspin",
+                    ));
+                }
+                Ok(JetScheme::Generic(name))
+            }
         }
     }
 
@@ -124,8 +139,11 @@ impl RunConfig {
 pub struct FirstHit {
     /// Contact time, located inside the step (s).
     pub t_first: f64,
-    /// Impact speed of the first bead (m/s).
+    /// Impact speed |v| of the first bead (m/s), its velocity at the end of the contact step
+    /// (JETSPIN stores the velocity after the step as the impact velocity, model.md §4.5).
     pub v_jet: f64,
+    /// Its x component (normal to the collector) (m/s).
+    pub v_jet_x: f64,
     /// Jet length λ at the end of the contact step (m).
     pub lambda: f64,
     /// Tortuosity Λ = λ / |r_first| at the end of the contact step.
@@ -147,6 +165,8 @@ pub struct Snapshot {
     pub lead: [f64; 3],
     /// Leading bead speed (m/s).
     pub lead_speed: f64,
+    /// Stress σ of the leading bead's element (Pa): JETSPIN's `st`.
+    pub lead_stress: f64,
     /// Distance of the leading bead from the x axis (m): JETSPIN's `yz`.
     pub yz: f64,
     /// Jet length λ = Σ |r_k − r_{k−1}| from the leading bead to the nozzle point (m).
@@ -173,6 +193,13 @@ pub struct RunResult {
     pub phase: f64,
     /// Drift evaluations.
     pub drift_evals: u64,
+    /// Stationary Θ, λ, Λ over the late window, if the scene asks for them.
+    pub stationary: Option<Stationary>,
+    /// Late-window samples taken, if any late observable is on.
+    pub late_samples: Option<u64>,
+    /// All late observables (for ensembles to merge).
+    #[serde(skip)]
+    pub late: Option<Observations>,
 }
 
 /// Observables of `x` at `t`.
@@ -194,6 +221,7 @@ pub fn snapshot(model: &JetModel, x: &[f64], t: f64) -> Snapshot {
         n: n + model.pending.is_some() as usize,
         lead: [lead.x, lead.y, lead.z],
         lead_speed: JetModel::v(x, n, n).norm(),
+        lead_stress: x[6 * n + n - 1],
         yz,
         lambda,
         tortuosity: lambda / lead.norm(),
@@ -227,7 +255,7 @@ struct EventLog {
 }
 
 /// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)).
-fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], f64)>, insertion: bool, collector: bool) -> EventLog {
+fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], [f64; 3])>, insertion: bool, collector: bool) -> EventLog {
     let mut log = EventLog::default();
     let l = model.material.segment_length;
     if insertion && model.n() > 0 {
@@ -287,7 +315,7 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
             x[3 * (k - 1)] = h;
             model.beads.frozen[k - 1] = true;
             let v = JetModel::v(x, n, k);
-            contacts.push((model.beads.id[k - 1], tc, [h, x[3 * (k - 1) + 1], x[3 * (k - 1) + 2]], v.norm()));
+            contacts.push((model.beads.id[k - 1], tc, [h, x[3 * (k - 1) + 1], x[3 * (k - 1) + 2]], [v.x, v.y, v.z]));
             newly = true;
         }
         if newly {
@@ -324,24 +352,43 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
 /// Time-series columns.
 pub const SERIES_HEADER: &[&str] = &[
     "t", "n", "x_lead", "y_lead", "z_lead", "yz", "speed_lead", "lambda", "tortuosity", "theta_paper_deg", "theta_full_deg",
-    "lambda_mean", "vn_mean", "vc_mean", "rc_mean", "removed",
+    "lambda_mean", "vn_mean", "vc_mean", "rc_mean", "removed", "stress_lead_pa",
 ];
 
 /// Run one trajectory of `scene`; write `timeseries.csv` (flushed at every row) into `out`
-/// if given. `progress` receives the simulated time.
+/// if given, and the late observables and snapshots the scene's `[outputs]` asks for.
+/// `progress` receives the simulated time.
 pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<RunResult> {
-    run_inner(scene, cfg, out, progress).map(|r| r.0)
+    run_inner(scene, cfg, out, progress, &|_, _| Ok(())).map(|r| r.0)
 }
 
 /// [`run`] without output, returning the final model (bead set) and state as well.
 pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64>)> {
-    run_inner(scene, cfg, None, &|_| {}).map(|r| (r.1, r.2))
+    run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(())).map(|r| (r.1, r.2))
 }
 
-fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<(RunResult, JetModel, Vec<f64>)> {
+fn run_inner(
+    scene: &Scene,
+    cfg: &RunConfig,
+    out: Option<&Path>,
+    progress: &dyn Fn(f64),
+    on_hit: &dyn Fn(&FirstHit, f64) -> Result<()>,
+) -> Result<(RunResult, JetModel, Vec<f64>)> {
     let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed, cfg.trajectory)?;
     let phase = model.nozzle.phase;
     let (insertion, collector) = (scene.spec.events.insertion, scene.spec.events.collector);
+    let outputs = scene.spec.outputs.clone().unwrap_or_default();
+    // A first-hit run ends before any late window opens: no accumulators.
+    let mut late = (outputs.has_late() && matches!(cfg.stop, Stop::Time(_))).then(|| Late::new(&outputs, cfg.dt));
+    let snap_every = outputs.snapshots.as_ref().map(|s| ((s.every_s / cfg.dt).round() as u64).max(1));
+    let snap_dir = match (out, snap_every) {
+        (Some(dir), Some(_)) => {
+            let d = dir.join("snapshots");
+            std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+            Some(d)
+        }
+        _ => None,
+    };
     let mut series = match out {
         Some(dir) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
         None => None,
@@ -354,7 +401,7 @@ fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn 
     let mut dz = dw.clone();
     let mut x_prev = x.clone();
     let mut contacts = Vec::new();
-    let mut first_hit = None;
+    let mut first_hit: Option<FirstHit> = None;
     let mut steps = 0u64;
     let mut evals = 0u64;
     let print_every_steps = ((cfg.print_every / cfg.dt).round() as u64).max(1);
@@ -367,81 +414,141 @@ fn run_inner(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn 
     };
     let total_steps = (end / cfg.dt).round() as u64;
     let mut t = 0.0;
-    if let Some(s) = series.as_mut() {
-        write_row(s, &snapshot(&model, &x, 0.0), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0)?;
-    }
-    while steps < total_steps {
-        let t1 = (steps + 1) as f64 * cfg.dt;
-        let m = model.diffusion().noise_dim();
-        if m > 0 {
-            path.increment(t, t1, &mut dw, Some(&mut dz))?;
+    let mut frame = 0u64;
+    // The loop runs in a closure so that whatever it has accumulated is written even when it
+    // stops with an error (divergence, I/O): results already computed are never lost.
+    let mut body = || -> Result<()> {
+        if let Some(s) = series.as_mut() {
+            write_row(s, &snapshot(&model, &x, 0.0), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0)?;
         }
-        x_prev.clear();
-        x_prev.extend_from_slice(&x);
-        sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
-        evals += sch.drift_evals_per_step() as u64;
-        if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            let n = model.n();
-            let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
-            return Err(Error::Diverged { t: t1, h: cfg.dt, component: i, value: v }).map_err(|e| Error::invalid(
-                "run",
-                format!("bead id {} ({block})", model.beads.id[k]),
-                format!("{e}"),
-            ));
+        if let (Some(d), Some(_)) = (&snap_dir, snap_every) {
+            write_frame(d, frame, &model, &x, 0.0)?;
+            frame += 1;
         }
-        let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector);
-        if let Some(v) = log.inserted {
-            last_vn = v;
-        }
-        if let Some((v, r)) = log.removed {
-            acc_vc += v;
-            acc_rc += r;
-            removed += 1;
-        }
-        if log.changed {
-            sch = cfg.scheme.build(&model)?;
-            path.set_keys(&keys(&model));
+        while steps < total_steps {
+            let t1 = (steps + 1) as f64 * cfg.dt;
             let m = model.diffusion().noise_dim();
-            dw.resize(m, 0.0);
-            dz.resize(m, 0.0);
-        }
-        steps += 1;
-        t = t1;
-        if first_hit.is_none() {
-            if let Some(&(_, tc, p, speed)) = contacts.first() {
-                let s = snapshot(&model, &x, t);
-                first_hit = Some(FirstHit { t_first: tc, v_jet: speed, lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] });
+            if m > 0 {
+                path.increment(t, t1, &mut dw, Some(&mut dz))?;
             }
-        }
-        let snap_needed = series.is_some();
-        if snap_needed {
-            let s = snapshot(&model, &x, t);
-            acc_lambda += s.lambda;
-            acc_vn += last_vn;
-            acc_n += 1;
-            if steps % print_every_steps == 0 {
-                let sr = series.as_mut().expect("checked");
-                let (vc, rc) = if removed > 0 { (acc_vc / removed as f64, acc_rc / removed as f64) } else { (0.0, 0.0) };
-                write_row(sr, &s, acc_lambda / acc_n as f64, acc_vn / acc_n as f64, vc, rc, removed)?;
-                (acc_lambda, acc_vn, acc_n, acc_vc, acc_rc, removed) = (0.0, 0.0, 0, 0.0, 0.0, 0);
+            x_prev.clear();
+            x_prev.extend_from_slice(&x);
+            sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
+            if let Some(e) = sch.take_failure() {
+                return Err(e);
+            }
+            evals += sch.drift_evals_per_step() as u64;
+            if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                let n = model.n();
+                let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
+                return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t: t1, h: cfg.dt, component: i, value: v })));
+            }
+            let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector);
+            if let Some(v) = log.inserted {
+                last_vn = v;
+            }
+            if let Some((v, r)) = log.removed {
+                acc_vc += v;
+                acc_rc += r;
+                removed += 1;
+            }
+            if log.changed {
+                sch = cfg.scheme.build(&model)?;
+                path.set_keys(&keys(&model));
+                let m = model.diffusion().noise_dim();
+                dw.resize(m, 0.0);
+                dz.resize(m, 0.0);
+            }
+            steps += 1;
+            t = t1;
+            if first_hit.is_none() {
+                if let Some(&(_, tc, p, v)) = contacts.first() {
+                    let s = snapshot(&model, &x, t);
+                    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    let f = FirstHit { t_first: tc, v_jet: speed, v_jet_x: v[0], lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] };
+                    first_hit = Some(f);
+                    on_hit(&f, phase)?;
+                }
+            }
+            if let Some(l) = late.as_mut() {
+                let tf = first_hit.map(|f| f.t_first);
+                for &(_, tc, p, _) in &contacts {
+                    if l.open(tc, tf) {
+                        l.obs.contact(p[1], p[2]);
+                    }
+                }
+                if let Some((_, r)) = log.removed {
+                    if l.open(t, tf) {
+                        l.obs.removal(r);
+                    }
+                }
+                if steps % l.every == 0 && l.open(t, tf) {
+                    l.obs.sample(&model, &x, t);
+                }
+            }
+            // Contacts are consumed every step; only the first hit is kept (above).
+            contacts.clear();
+            if let (Some(d), Some(every)) = (&snap_dir, snap_every) {
+                if steps % every == 0 {
+                    write_frame(d, frame, &model, &x, t)?;
+                    frame += 1;
+                }
+            }
+            if let Some(sr) = series.as_mut() {
+                let s = snapshot(&model, &x, t);
+                acc_lambda += s.lambda;
+                acc_vn += last_vn;
+                acc_n += 1;
+                if steps % print_every_steps == 0 {
+                    let (vc, rc) = if removed > 0 { (acc_vc / removed as f64, acc_rc / removed as f64) } else { (0.0, 0.0) };
+                    write_row(sr, &s, acc_lambda / acc_n as f64, acc_vn / acc_n as f64, vc, rc, removed)?;
+                    (acc_lambda, acc_vn, acc_n, acc_vc, acc_rc, removed) = (0.0, 0.0, 0, 0.0, 0.0, 0);
+                    progress(t);
+                }
+            } else if steps % print_every_steps == 0 {
                 progress(t);
             }
-        } else if steps % print_every_steps == 0 {
-            progress(t);
+            if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_some() {
+                break;
+            }
         }
-        if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_some() {
-            break;
+        Ok(())
+    };
+    let status = body();
+    if let Some(l) = late.as_mut() {
+        l.obs.finish_trajectory();
+        if let Some(dir) = out {
+            let written = l.obs.write(dir, &scene.spec.name);
+            if status.is_ok() {
+                written?;
+            }
         }
     }
+    status?;
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
         return Err(Error::invalid("--until", "first-hit", format!("no bead reached the collector within {end} s")));
     }
-    let res = RunResult { first_hit, last: snapshot(&model, &x, t), steps, phase, drift_evals: evals };
+    let res = RunResult {
+        first_hit,
+        last: snapshot(&model, &x, t),
+        steps,
+        phase,
+        drift_evals: evals,
+        stationary: late.as_ref().and_then(|l| l.obs.stationary),
+        late_samples: late.as_ref().map(|l| l.obs.samples),
+        late: late.map(|l| l.obs),
+    };
     if let Some(dir) = out {
         super::export::write_xyz(&dir.join("final.xyz"), &model, &x, t)?;
         super::export::write_vtk(&dir.join("final.vtk"), &model, &x, t)?;
     }
     Ok((res, model, x))
+}
+
+/// Snapshot frame `i` as `snapshots/frame_NNNNNN.{xyz,vtk}`.
+fn write_frame(dir: &Path, i: u64, model: &JetModel, x: &[f64], t: f64) -> Result<()> {
+    super::export::write_xyz(&dir.join(format!("frame_{i:06}.xyz")), model, x, t)?;
+    super::export::write_vtk(&dir.join(format!("frame_{i:06}.vtk")), model, x, t)
 }
 
 fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, rc: f64, removed: u64) -> Result<()> {
@@ -462,6 +569,7 @@ fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, r
         num(vc),
         num(rc),
         removed.to_string(),
+        num(p.lead_stress),
     ])?;
     s.flush()
 }
@@ -488,58 +596,115 @@ pub fn mean_sd(v: &[f64]) -> MeanSd {
 }
 
 /// Header of `first_hit.csv`.
-pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase"];
+pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase", "v_jet_x"];
+
+/// Header of `stationary_trajectories.csv`: each trajectory's time means over its window.
+pub const STATIONARY_HEADER: &[&str] = &["trajectory", "theta_full_deg", "theta_paper_deg", "lambda", "tortuosity", "samples"];
+
+/// What an ensemble returns.
+#[derive(Debug, Clone)]
+pub struct EnsembleResult {
+    /// First hits `(trajectory, hit, phase)`, sorted by trajectory (trajectories that never
+    /// hit within an end time are absent).
+    pub hits: Vec<(u64, FirstHit, f64)>,
+    /// Late observables merged over all trajectories in trajectory order, if any.
+    pub late: Option<Observations>,
+}
 
 /// Run `trajectories` independent trajectories of `scene` in parallel (rayon over
-/// trajectories; trajectory `i` always gets the noise and nozzle phase of global index `i`),
-/// writing each first hit to `first_hit.csv` as soon as it is known (rows in completion
-/// order, keyed by trajectory), then `summary.csv` with mean ± standard deviation of each
-/// first-hit observable, laid out as the paper's Table 2. Returns the first hits sorted by
-/// trajectory.
-pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<Vec<(u64, FirstHit, f64)>> {
+/// trajectories; trajectory `i` always gets the noise and nozzle phase of global index `i`).
+///
+/// With `Stop::FirstHit` each stops at its first hit; with `Stop::Time(T)` each runs to `T`
+/// and the scene's late observables (`[outputs]`) are accumulated, merged over trajectories
+/// in trajectory order (so results do not depend on the thread count) and written into
+/// `out`. Each first hit is written to `first_hit.csv` the moment it happens, each
+/// trajectory's stationary means to `stationary_trajectories.csv` when it ends; then
+/// `summary.csv` has mean, SD and SE of every first-hit observable (the paper's Table 2) and,
+/// when present, of the stationary ones (Table 3; see [`super::observables`] for how the SD is
+/// defined there).
+pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<EnsembleResult> {
     use rayon::prelude::*;
     let csv = std::sync::Mutex::new(CsvOut::create(out.join("first_hit.csv"), FIRST_HIT_HEADER)?);
-    let results: Vec<Result<(u64, FirstHit, f64)>> = (0..trajectories)
+    let late_on = matches!(cfg.stop, Stop::Time(_)) && scene.spec.outputs.as_ref().is_some_and(|o| o.has_late());
+    let stat_csv = match late_on && scene.spec.outputs.as_ref().is_some_and(|o| o.stationary.is_some()) {
+        true => Some(std::sync::Mutex::new(CsvOut::create(out.join("stationary_trajectories.csv"), STATIONARY_HEADER)?)),
+        false => None,
+    };
+    // Snapshots are a single-run output; an ensemble would write one series per trajectory.
+    // A first-hit ensemble ends before any late window opens: build no accumulators.
+    let mut scene_run = scene.clone();
+    if !late_on {
+        scene_run.spec.outputs = None;
+    }
+    if let Some(o) = scene_run.spec.outputs.as_mut() {
+        o.snapshots = None;
+    }
+    let results: Vec<Result<(u64, Option<FirstHit>, f64, Option<Observations>)>> = (0..trajectories)
         .into_par_iter()
         .map(|i| {
             let mut c = cfg.clone();
             c.trajectory = i;
-            c.stop = match cfg.stop {
-                Stop::FirstHit { max_time } => Stop::FirstHit { max_time },
-                Stop::Time(_) => Stop::FirstHit { max_time: 1.0 },
+            let write_hit = |f: &FirstHit, phase: f64| -> Result<()> {
+                let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
+                w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x)])?;
+                w.flush()
             };
-            let r = run(scene, &c, None, &|_| {})?;
-            let f = r.first_hit.expect("first-hit runs end at the first hit or with an error");
-            let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
-            w.row([
-                i.to_string(),
-                num(f.t_first),
-                num(f.v_jet),
-                num(f.lambda),
-                num(f.tortuosity),
-                num(f.y),
-                num(f.z),
-                num(r.phase),
-            ])?;
-            w.flush()?;
+            let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit)?;
+            if let (Some(w), Some(s)) = (&stat_csv, &r.stationary) {
+                let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
+                w.row([i.to_string(), num(s.theta_full_deg.mean_or_nan()), num(s.theta_paper_deg.mean_or_nan()), num(s.lambda.mean_or_nan()), num(s.tortuosity.mean_or_nan()), s.lambda.n.to_string()])?;
+                w.flush()?;
+            }
             progress();
-            Ok((i, f, r.phase))
+            Ok((i, r.first_hit, r.phase, r.late))
         })
         .collect();
-    let mut hits: Vec<(u64, FirstHit, f64)> = results.into_iter().collect::<Result<_>>()?;
-    hits.sort_by_key(|h| h.0);
-    let mut summary = CsvOut::create(out.join("summary.csv"), &["observable", "unit", "mean", "sd", "se", "trajectories"])?;
-    let cols: [(&str, &str, fn(&FirstHit) -> f64); 4] = [
+    let mut done = Vec::with_capacity(results.len());
+    let mut first_err = None;
+    for r in results {
+        match r {
+            Ok(v) => done.push(v),
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    done.sort_by_key(|h| h.0);
+    let mut late: Option<Observations> = None;
+    for (_, _, _, o) in &done {
+        if let Some(o) = o {
+            match late.as_mut() {
+                Some(l) => l.merge(o),
+                None => late = Some(o.clone()),
+            }
+        }
+    }
+    // Whatever finished is written even if another trajectory failed.
+    if let Some(l) = &late {
+        l.write(out, &scene.spec.name)?;
+    }
+    let hits: Vec<(u64, FirstHit, f64)> = done.iter().filter_map(|(i, f, p, _)| f.map(|f| (*i, f, *p))).collect();
+    let mut summary = CsvOut::create(out.join("summary.csv"), &["observable", "unit", "mean", "sd", "se", "trajectories", "samples"])?;
+    let cols: [(&str, &str, fn(&FirstHit) -> f64); 5] = [
         ("t_first", "s", |f| f.t_first),
         ("v_jet", "m/s", |f| f.v_jet),
+        ("v_jet_x", "m/s", |f| f.v_jet_x),
         ("lambda", "m", |f| f.lambda),
         ("tortuosity", "1", |f| f.tortuosity),
     ];
     for (name, unit, get) in cols {
         let v: Vec<f64> = hits.iter().map(|h| get(&h.1)).collect();
         let s = mean_sd(&v);
-        summary.row([name.to_string(), unit.to_string(), num(s.mean), num(s.sd), num(s.se), s.n.to_string()])?;
+        summary.row([name.to_string(), unit.to_string(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), s.n.to_string()])?;
+    }
+    if let Some(l) = &late {
+        for (name, unit, mean, sd, se, nt, ns) in l.stationary_rows() {
+            summary.row([name.to_string(), unit.to_string(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string()])?;
+        }
     }
     summary.flush()?;
-    Ok(hits)
+    if let Some(e) = first_err {
+        return Err(e);
+    }
+    Ok(EnsembleResult { hits, late })
 }

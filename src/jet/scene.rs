@@ -147,14 +147,16 @@ pub struct FieldTable {
 #[serde(deny_unknown_fields)]
 pub struct CoulombTable {}
 
-/// Stress constitutive law.
+/// Stress constitutive law (model.md §4.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StressModel {
-    /// Maxwell: `σ' = G l'/l − σ/τ`.
+    /// Maxwell: `σ̇ = G l̇/l − σ/τ`, `τ = μ/G`.
     #[default]
     Maxwell,
-    /// Kelvin–Voigt: `σ = G ε + μ ε'` (model.md §4.6; needs the accelerations).
+    /// Kelvin–Voigt in JETSPIN's rate form `σ̇ = G l̇/l + μ l̈/l`, `l̈` from the accelerations
+    /// of the same drift evaluation. `+` as JETSPIN's code; the manual's eq. 2.28 has `−`.
+    /// Refused with `[forces.noise]`: see [`Scene::check_combinations`].
     KelvinVoigt,
 }
 
@@ -218,6 +220,15 @@ pub struct ForcesTable {
 
 /// `[imposed_stretch]`: a single segment whose length is prescribed,
 /// `l(t) = l_step · exp(ε̇ t)` (the Maxwell-element test T7(a)); only σ is integrated.
+/// Exact stress from `σ(0) = σ₀` (`jet.nozzle_stress_pa`), `τ = μ/G`:
+/// * Maxwell, `σ̇ = G ε̇ − σ/τ`: `σ(t) = σ₀ e^{−t/τ} + μ ε̇ (1 − e^{−t/τ})`;
+/// * Kelvin–Voigt, `σ̇ = G l̇/l + μ l̈/l = G ε̇ + μ ε̇²` (`l̈/l = ε̇²`):
+///   `σ(t) = σ₀ + (G ε̇ + μ ε̇²) t`. (The Hencky Kelvin–Voigt body `σ = G ln(l/l₀) + μ l̇/l`
+///   would give `G ε̇ t + μ ε̇`; JETSPIN's rate law is not its derivative.)
+///
+/// The element joins the nozzle point, at rest at the origin, to one bead; so the scene must
+/// have `[forces.viscoelastic]` and no other force table, no `[perturbation]`, a zero
+/// `jet.nozzle_velocity_m_s`, and both events off.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImposedStretchTable {
@@ -331,6 +342,9 @@ pub struct SceneFile {
     pub events: EventsTable,
     /// Run defaults.
     pub run: Option<RunTable>,
+    /// Late observables and snapshot series; each present sub-table is one output
+    /// ([`super::observables`]).
+    pub outputs: Option<super::observables::OutputsTable>,
 }
 
 /// A validated scene, ready to build a model from.
@@ -360,7 +374,18 @@ impl Scene {
     pub fn parse(text: &str, file: &str) -> Result<Self> {
         let spec: SceneFile = toml::from_str(text).map_err(|e| Error::Scene {
             file: file.to_string(),
-            key: e.span().map(|s| format!("at byte {}..{}", s.start, s.end)).unwrap_or_else(|| "parse".into()),
+            // Line, column and the text there: serde's messages ("missing field `x`") do not
+            // say in which table, the span does.
+            key: e
+                .span()
+                .map(|s| {
+                    let start = s.start.min(text.len());
+                    let line = text[..start].matches('\n').count() + 1;
+                    let col = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
+                    let at = text[start..s.end.min(text.len())].lines().next().unwrap_or("").trim();
+                    format!("line {line}, column {col} (`{at}`)")
+                })
+                .unwrap_or_else(|| "parse".into()),
             reason: e.message().to_string(),
         })?;
         let err = |key: &str, value: String, reason: &str| Error::Scene {
@@ -426,13 +451,6 @@ impl Scene {
         }
         if let Some(st) = &spec.imposed_stretch {
             finite("imposed_stretch.strain_rate_s", st.strain_rate_s)?;
-            if spec.events.insertion || spec.events.collector {
-                return Err(err(
-                    "imposed_stretch",
-                    "present".into(),
-                    "a prescribed single element needs [events] insertion = false and collector = false",
-                ));
-            }
         }
         let f = &spec.forces;
         if let Some(g) = &f.gravity {
@@ -464,6 +482,9 @@ impl Scene {
                 }
             }
         }
+        if let Some(o) = &spec.outputs {
+            o.validate(file)?;
+        }
         if let Some(r) = &spec.run {
             positive("run.dt_s", r.dt_s)?;
             match &r.until {
@@ -472,6 +493,7 @@ impl Scene {
                 Until::Time(t) => positive("run.until", *t)?,
             }
         }
+        check_combinations(&spec, j.nozzle_velocity_m_s, file)?;
         let material = Material {
             nozzle_radius: j.nozzle_radius_m,
             segment_length: j.segment_length_m,
@@ -496,4 +518,78 @@ impl Scene {
             air,
         })
     }
+
+    /// Refuse combinations of tables that have no meaning (also run by
+    /// `JetModel::from_scene`, for scenes edited in code after loading):
+    /// * `kelvin-voigt` with `[forces.noise]`. The Kelvin–Voigt rate `μ l̈/l` takes `l̈` from
+    ///   the accelerations; with the random force the velocity is a diffusion, so
+    ///   `dσ = … + (μ/l)(dv_k − dv_{k−1})·t` would carry the noise with the state-dependent
+    ///   weight `(μ/l) t` — a multiplicative noise on σ that the constant (additive)
+    ///   diffusion of the jet cannot express. Dropping it would leave σ inconsistent with the
+    ///   strain history. JETSPIN allows Kelvin–Voigt only in its noiseless systems 1 and 3
+    ///   (model.md §4.6). Air drag and lift *without* noise are deterministic forces and are
+    ///   allowed: they only enter the accelerations.
+    /// * `[imposed_stretch]` with anything that would act on the prescribed element and be
+    ///   ignored: another force table, `[perturbation]`, a moving nozzle point, the events;
+    ///   and without `[forces.viscoelastic]`, since there would be no stress to integrate.
+    pub fn check_combinations(&self) -> Result<()> {
+        check_combinations(&self.spec, self.material.nozzle_velocity, &self.file)
+    }
+}
+
+fn check_combinations(spec: &SceneFile, nozzle_velocity: f64, file: &str) -> Result<()> {
+    let err = |key: &str, value: &str, reason: &str| Error::Scene {
+        file: file.to_string(),
+        key: key.to_string(),
+        reason: format!("value {value}: {reason}"),
+    };
+    let f = &spec.forces;
+    if f.viscoelastic.as_ref().is_some_and(|v| v.model == StressModel::KelvinVoigt) && f.noise.is_some() {
+        return Err(err(
+            "forces.viscoelastic.model",
+            "\"kelvin-voigt\"",
+            "cannot be combined with [forces.noise]: its rate μ l̈/l would carry the velocity noise \
+             as a state-dependent (non-additive) noise on the stress (model.md §4.6: JETSPIN allows it \
+             only without noise); use \"maxwell\" or remove [forces.noise]",
+        ));
+    }
+    if spec.imposed_stretch.is_some() {
+        if spec.events.insertion || spec.events.collector {
+            return Err(err(
+                "imposed_stretch",
+                "present",
+                "a prescribed single element needs [events] insertion = false and collector = false",
+            ));
+        }
+        let others = [
+            (f.gravity.is_some(), "forces.gravity"),
+            (f.field.is_some(), "forces.field"),
+            (f.coulomb.is_some(), "forces.coulomb"),
+            (f.surface_tension.is_some(), "forces.surface_tension"),
+            (f.drag.is_some(), "forces.drag"),
+            (f.lift.is_some(), "forces.lift"),
+            (f.noise.is_some(), "forces.noise"),
+        ];
+        if let Some((_, key)) = others.iter().find(|o| o.0) {
+            return Err(err(
+                key,
+                "present",
+                "the element's motion is prescribed by [imposed_stretch], so no force acts on it; remove this table",
+            ));
+        }
+        if f.viscoelastic.is_none() {
+            return Err(err("imposed_stretch", "present", "needs [forces.viscoelastic]: it integrates the element's stress"));
+        }
+        if spec.perturbation.is_some() {
+            return Err(err("perturbation", "present", "the imposed-stretch element's upstream end is the nozzle point at rest"));
+        }
+        if nozzle_velocity != 0.0 {
+            return Err(err(
+                "jet.nozzle_velocity_m_s",
+                &nozzle_velocity.to_string(),
+                "must be 0 with [imposed_stretch]: the nozzle point is the element's fixed end (its velocity would enter l̇)",
+            ));
+        }
+    }
+    Ok(())
 }

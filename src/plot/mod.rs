@@ -1,6 +1,8 @@
 //! Figures: log–log SVG plots with error bars, reference-slope lines, legend and labelled
 //! axes (plotters, SVG backend; no system fonts needed).
 
+pub mod maps;
+
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
@@ -38,7 +40,7 @@ pub struct LogLog {
     pub slopes: Vec<RefSlope>,
 }
 
-fn palette(i: usize) -> RGBColor {
+pub(crate) fn palette(i: usize) -> RGBColor {
     const C: [RGBColor; 8] = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),

@@ -7,21 +7,60 @@
 //! metadata as data ([`SchemeMeta`]), which tests, listings and the expected-order tables
 //! read. Adding a scheme = that file + a module line + a [`SchemeName`] variant + a
 //! registry line in the `build_*` functions below.
+//!
+//! Drift-implicit schemes ([`implicit`], [`trapezoidal15`]) solve their stage equation by
+//! Newton ([`newton`]); a Newton failure is reported through [`Scheme::take_failure`] and
+//! stops the solve with [`Error::NewtonFailed`], never a panic. θ-schemes carry θ in their
+//! name (`theta-em:1`; see [`Theta`]).
 
+pub mod baoab;
 pub mod em;
 pub mod heun;
+pub mod implicit;
 pub mod milstein;
+pub mod newton;
 pub mod platen15;
 pub mod sra;
 pub mod sra1;
 pub mod sra3;
+pub mod trapezoidal15;
 
 use crate::error::{Error, Result};
-use crate::sde::{AdditiveNoise, DiagonalNoise, MilsteinCorrection, NoiseKind, Sde};
+use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, MilsteinCorrection, NoiseKind, Sde};
+
+/// The parameter θ ∈ [0, 1] of the θ-schemes (stored by its bit pattern, so that scheme names
+/// stay `Copy + Eq + Hash`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Theta(u64);
+
+impl Theta {
+    /// θ = ½ (the default: trapezoidal drift).
+    pub const HALF: Theta = Theta(0.5f64.to_bits());
+    /// θ = 1 (backward Euler drift).
+    pub const ONE: Theta = Theta(1.0f64.to_bits());
+
+    /// θ, or [`Error::Invalid`] outside `[0, 1]`.
+    pub fn new(theta: f64) -> Result<Self> {
+        if !(0.0..=1.0).contains(&theta) {
+            return Err(Error::invalid("θ", theta, "must be a number in [0, 1]"));
+        }
+        // `+ 0.0` turns −0 into +0, so equal values have equal bits.
+        Ok(Theta((theta + 0.0).to_bits()))
+    }
+
+    /// The value.
+    pub fn value(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
 
 /// Registered scheme names (kebab-case on the command line).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+///
+/// `theta-em` and `theta-milstein` take θ after a colon (`theta-em:1`, `theta-em:0.75`); the
+/// bare name means θ = ½. [`Display`](std::fmt::Display) and serialisation give the same
+/// spelling (`theta-em` for θ = ½, `theta-em:1` for θ = 1), and [`SchemeName::parse`] reads it
+/// back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SchemeName {
     /// Euler–Maruyama.
     Em,
@@ -35,10 +74,29 @@ pub enum SchemeName {
     Sra3,
     /// Stochastic Heun, weak order 2 (additive noise).
     HeunWeak2,
+    /// Drift-implicit θ-Euler–Maruyama (`theta-em[:θ]`).
+    ThetaEm(Theta),
+    /// Drift-implicit θ-Milstein (`theta-milstein[:θ]`).
+    ThetaMilstein(Theta),
+    /// Split-step backward Euler.
+    Ssbe,
+    /// Implicit trapezoidal strong order 1.5.
+    Trapezoidal15,
+    /// BAOAB-J Langevin splitting.
+    BaoabJ,
+}
+
+impl serde::Serialize for SchemeName {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
 }
 
 impl SchemeName {
-    /// Every registered scheme.
+    /// The explicit schemes. [`SchemeName::IMPLICIT`] lists the drift-implicit and splitting
+    /// ones and [`SchemeName::EVERY`] both (the existing conformance, order and identity
+    /// tables iterate this list, whose entries share their assumptions: explicit
+    /// Runge–Kutta deterministic parts, fixed cost per step).
     pub const ALL: [SchemeName; 6] = [
         SchemeName::Em,
         SchemeName::Milstein,
@@ -48,22 +106,78 @@ impl SchemeName {
         SchemeName::HeunWeak2,
     ];
 
-    /// Command-line name.
+    /// The drift-implicit and splitting schemes, the θ-schemes at θ = ½ and θ = 1.
+    pub const IMPLICIT: [SchemeName; 7] = [
+        SchemeName::ThetaEm(Theta::HALF),
+        SchemeName::ThetaEm(Theta::ONE),
+        SchemeName::ThetaMilstein(Theta::HALF),
+        SchemeName::ThetaMilstein(Theta::ONE),
+        SchemeName::Ssbe,
+        SchemeName::Trapezoidal15,
+        SchemeName::BaoabJ,
+    ];
+
+    /// [`SchemeName::ALL`] followed by [`SchemeName::IMPLICIT`].
+    pub const EVERY: [SchemeName; 13] = [
+        SchemeName::Em,
+        SchemeName::Milstein,
+        SchemeName::Platen15,
+        SchemeName::Sra1,
+        SchemeName::Sra3,
+        SchemeName::HeunWeak2,
+        SchemeName::ThetaEm(Theta::HALF),
+        SchemeName::ThetaEm(Theta::ONE),
+        SchemeName::ThetaMilstein(Theta::HALF),
+        SchemeName::ThetaMilstein(Theta::ONE),
+        SchemeName::Ssbe,
+        SchemeName::Trapezoidal15,
+        SchemeName::BaoabJ,
+    ];
+
+    /// Family name on the command line, without θ (`theta-em` for every θ; the full
+    /// spelling is [`Display`](std::fmt::Display)).
     pub fn as_str(self) -> &'static str {
         self.meta().name
     }
 
-    /// Parse a command-line name; the error lists the valid names.
+    /// θ of a θ-scheme.
+    pub fn theta(self) -> Option<f64> {
+        match self {
+            SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) => Some(t.value()),
+            _ => None,
+        }
+    }
+
+    /// Parse a command-line name (`theta-em:1` sets θ); the error lists the valid names.
     pub fn parse(s: &str) -> Result<Self> {
-        Self::ALL
-            .iter()
-            .copied()
-            .find(|n| n.as_str() == s.trim())
-            .ok_or_else(|| Error::Unknown {
-                what: "scheme",
-                name: s.to_string(),
-                valid: Self::ALL.iter().map(|n| n.as_str()).collect::<Vec<_>>().join(", "),
-            })
+        let s = s.trim();
+        let (base, param) = match s.split_once(':') {
+            Some((b, p)) => (b.trim(), Some(p.trim())),
+            None => (s, None),
+        };
+        let mut names: Vec<&str> = Self::EVERY.iter().map(|n| n.as_str()).collect();
+        names.dedup();
+        let name = Self::EVERY.iter().copied().find(|n| n.as_str() == base).ok_or_else(|| Error::Unknown {
+            what: "scheme",
+            name: s.to_string(),
+            valid: format!("{} (theta-em and theta-milstein take an optional :θ in [0, 1], default 0.5)", names.join(", ")),
+        })?;
+        let theta = |p: &str| {
+            let v: f64 = p
+                .parse()
+                .map_err(|_| Error::invalid(format!("θ of scheme `{base}`"), p, "must be a number in [0, 1], e.g. theta-em:1"))?;
+            Theta::new(v)
+        };
+        match (name, param) {
+            (_, None) => Ok(name),
+            (SchemeName::ThetaEm(_), Some(p)) => Ok(SchemeName::ThetaEm(theta(p)?)),
+            (SchemeName::ThetaMilstein(_), Some(p)) => Ok(SchemeName::ThetaMilstein(theta(p)?)),
+            (_, Some(_)) => Err(Error::invalid(
+                "scheme",
+                s,
+                "only theta-em and theta-milstein take a parameter (`:θ`)",
+            )),
+        }
     }
 
     /// Metadata of this scheme.
@@ -75,13 +189,25 @@ impl SchemeName {
             SchemeName::Sra1 => &sra1::META,
             SchemeName::Sra3 => &sra3::META,
             SchemeName::HeunWeak2 => &heun::META,
+            SchemeName::ThetaEm(t) if t == Theta::HALF => &implicit::META_THETA_EM_HALF,
+            SchemeName::ThetaEm(_) => &implicit::META_THETA_EM,
+            SchemeName::ThetaMilstein(t) if t == Theta::HALF => &implicit::META_THETA_MILSTEIN_HALF,
+            SchemeName::ThetaMilstein(_) => &implicit::META_THETA_MILSTEIN,
+            SchemeName::Ssbe => &implicit::META_SSBE,
+            SchemeName::Trapezoidal15 => &trapezoidal15::META,
+            SchemeName::BaoabJ => &baoab::META,
         }
     }
 }
 
 impl std::fmt::Display for SchemeName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+        match *self {
+            SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) if t != Theta::HALF => {
+                write!(f, "{}:{}", self.as_str(), t.value())
+            }
+            _ => f.write_str(self.as_str()),
+        }
     }
 }
 
@@ -165,6 +291,14 @@ pub trait Scheme<M: Sde>: Send {
     fn error_estimate(&self) -> Option<&[f64]> {
         None
     }
+
+    /// The error of the last step if it failed, taken (a second call gives `None`). Implicit
+    /// schemes report a Newton failure here ([`Error::NewtonFailed`]) and leave the state at
+    /// the start of the step; the solve loop checks after every step. Explicit schemes never
+    /// fail (the default).
+    fn take_failure(&mut self) -> Option<Error> {
+        None
+    }
 }
 
 /// The error for a scheme that does not apply to a model's noise structure.
@@ -189,6 +323,11 @@ where
         SchemeName::Sra1 => Box::new(sra::Sra::new(model, &sra1::TABLEAU)),
         SchemeName::Sra3 => Box::new(sra::Sra::new(model, &sra3::TABLEAU)),
         SchemeName::HeunWeak2 => Box::new(heun::StochasticHeun::new(model)),
+        SchemeName::ThetaEm(t) => Box::new(implicit::ThetaEm(implicit::ThetaStep::em(model, t.value()))),
+        SchemeName::ThetaMilstein(t) => Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value()))),
+        SchemeName::Ssbe => Box::new(implicit::Ssbe::new(model)),
+        SchemeName::Trapezoidal15 => Box::new(trapezoidal15::TrapezoidalAdditive::new(model)),
+        SchemeName::BaoabJ => Box::new(baoab::BaoabJ::new(model)),
     })
 }
 
@@ -202,10 +341,15 @@ where
         SchemeName::Em => Ok(Box::new(em::Em::new(model))),
         SchemeName::Milstein => Ok(Box::new(milstein::Milstein::new(model))),
         SchemeName::Platen15 => Ok(Box::new(platen15::PlatenDiagonal::new(model))),
-        SchemeName::Sra1 | SchemeName::Sra3 | SchemeName::HeunWeak2 => Err(incompatible(
+        SchemeName::ThetaEm(t) => Ok(Box::new(implicit::ThetaEm(implicit::ThetaStep::em(model, t.value())))),
+        SchemeName::ThetaMilstein(t) => Ok(Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value())))),
+        SchemeName::Ssbe => Ok(Box::new(implicit::Ssbe::new(model))),
+        SchemeName::Trapezoidal15 => Ok(Box::new(trapezoidal15::TrapezoidalDiagonal::new(model))),
+        SchemeName::Sra1 | SchemeName::Sra3 | SchemeName::HeunWeak2 | SchemeName::BaoabJ => Err(incompatible(
             name,
             "it needs additive (constant) noise, and this model's noise is diagonal \
-             (state-dependent); use em, milstein or platen15",
+             (state-dependent); use em, milstein, platen15, theta-em, theta-milstein, ssbe or \
+             trapezoidal15",
         )),
     }
 }
@@ -220,17 +364,26 @@ where
     match name {
         SchemeName::Em => Ok(Box::new(em::Em::new(model))),
         SchemeName::Milstein => Ok(Box::new(milstein::Milstein::new(model))),
+        SchemeName::ThetaEm(t) => Ok(Box::new(implicit::ThetaEm(implicit::ThetaStep::em(model, t.value())))),
+        SchemeName::Ssbe => Ok(Box::new(implicit::Ssbe::new(model))),
+        // As for Milstein (checked by the diffusion type): the correction of general noise
+        // needs Lévy areas unless there is one Wiener component.
+        SchemeName::ThetaMilstein(_) if model.diffusion().noise_dim() != 1 => Err(incompatible(
+            name,
+            "θ-Milstein on general noise with several Wiener components needs Lévy areas; \
+             only scalar noise (m = 1) is supported",
+        )),
+        SchemeName::ThetaMilstein(t) => Ok(Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value())))),
         _ => Err(incompatible(
             name,
             "it needs additive or diagonal noise, and this model's noise is general \
-             (state-dependent, non-diagonal); use em or milstein",
+             (state-dependent, non-diagonal); use em, milstein, theta-em, theta-milstein or ssbe",
         )),
     }
 }
 
 /// Build scheme `name` for `model`, naming the problem in an incompatibility error.
 pub fn build<M: Sde>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
-    use crate::sde::Diffusion;
     M::Diffusion::build_scheme(model, name).map_err(|e| match e {
         Error::Incompatible { scheme, reason, .. } => Error::Incompatible {
             scheme,

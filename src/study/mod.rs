@@ -6,6 +6,7 @@
 //! index order, so a study gives bit-identical numbers on 1 or 2 threads.
 
 pub mod fit;
+pub mod stability;
 pub mod strong;
 pub mod weak;
 pub mod work_precision;

@@ -1,0 +1,909 @@
+//! Late-dynamics observables of the paper (§ "Late dynamics", Tables 3, Figs. 5–8): the
+//! stationary means of Θ, λ, Λ, the radius and curvature of the jet along its normalised
+//! arclength `s`, the bead density field in the paper's 16×8×8 cm box with 1 mm cells, the
+//! deposition map on the collector over (y, z), and the histogram of the deposited-fibre
+//! radius; plus snapshot series.
+//!
+//! An observable exists only when its table is present in the scene's `[outputs]`:
+//!
+//! ```toml
+//! [outputs]
+//! after_first_hit_s = 0.01   # the stationary window starts this long after t_first
+//! sample_every_s = 1e-6      # default: every step
+//! [outputs.stationary]       # Θ, λ, Λ time means (Table 3)
+//! [outputs.profiles]         # radius and curvature along s (Fig. 8)
+//! s_bins = 20
+//! [outputs.density]          # the paper's box: x ∈ [0, 16] cm, y, z ∈ [−4, 4] cm
+//! box_m = [0.16, 0.08, 0.08]
+//! cell_m = 1.0e-3
+//! [outputs.deposition]       # collector map over y, z ∈ [−half_width, half_width]
+//! [outputs.fibre_radius]     # histogram of the radius of removed (deposited) beads
+//! [outputs.snapshots]        # XYZ + VTK frames during the run
+//! every_s = 1.0e-3
+//! ```
+//!
+//! **The stationary window.** The paper discards "the early dynamics" before averaging but
+//! does not say where it ends. JETSPIN's input-3 log is stationary from 0.02 s on with
+//! t_first ≈ 0.0104 s, i.e. about one t_first after the first contact; the default
+//! `after_first_hit_s = 0.01` s follows that. Every late observable (all but snapshots)
+//! samples only inside the window `[t_first + after_first_hit_s, end]`; a run that ends
+//! before the window opens reports zero samples (and the CLI warns), never a mean of nothing.
+//!
+//! **Definitions** (bead 1 is the newest bead next to the nozzle, bead N the leading one):
+//! * `s_k = Σ_{j≤k} l_j / λ` with `l_j = |r_j − r_{j−1}|`, `r_0` the nozzle point: `s = 0`
+//!   at the nozzle, `s = 1` at the leading bead ("the filament at the collector").
+//! * radius of bead k: the radius of its upstream element, `a_k = √(V_k/(π l_k))` (model.md §4.3).
+//! * curvature of bead k < N: the circumcircle through r_{k+1}, r_k, r_{k−1} as the model
+//!   computes it (the pending bead, if any, as bead 1's upstream point); the leading bead has
+//!   none and is not counted in the curvature profile.
+//! * density: positions of the free (not frozen) beads; frozen beads sit on the plane x = h,
+//!   the box's face, and are deposited fibre, not jet. ρ̃ = count / (beads sampled inside the
+//!   box), so ρ̃ sums to 1 over the box; the fraction outside the box is reported.
+//! * deposition: the (y, z) contact point of every bead that freezes inside the window.
+//! * fibre radius: `a0 √(l_step/l)` of every bead removed inside the window, `l` its distance
+//!   to the next bead at removal (JETSPIN's `rc`, model.md §4.12).
+//! * stationary means: time means over the window of Θ (both the paper's `atan` half angle
+//!   and the full aperture `2 atan`, the one Table 3 reports), λ and Λ, with their time
+//!   standard deviation. Across an ensemble, the mean is the mean of the trajectories' time
+//!   means; the paper's "standard deviation of distribution" is read as the SD of all samples
+//!   pooled over trajectories (Θ's ±1.2–2.9° cannot be a spread of 0.5-s time means), and the
+//!   standard error of the mean comes from the spread of the trajectory means.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::model::JetModel;
+use crate::error::{Error, Result};
+use crate::report::{num, CsvOut};
+
+type V3 = nalgebra::Vector3<f64>;
+
+fn default_after() -> f64 {
+    0.01
+}
+
+/// The `[outputs]` table of a scene.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsTable {
+    /// Start of the stationary window after the first hit (s).
+    #[serde(default = "default_after")]
+    pub after_first_hit_s: f64,
+    /// Sampling interval of the late observables (s); every step when absent.
+    pub sample_every_s: Option<f64>,
+    /// Stationary Θ, λ, Λ.
+    pub stationary: Option<StationaryTable>,
+    /// Radius and curvature along s.
+    pub profiles: Option<ProfilesTable>,
+    /// Bead density field.
+    pub density: Option<DensityTable>,
+    /// Collector deposition map.
+    pub deposition: Option<DepositionTable>,
+    /// Deposited-fibre radius histogram.
+    pub fibre_radius: Option<FibreRadiusTable>,
+    /// Snapshot series.
+    pub snapshots: Option<SnapshotsTable>,
+}
+
+impl Default for OutputsTable {
+    fn default() -> Self {
+        OutputsTable {
+            after_first_hit_s: default_after(),
+            sample_every_s: None,
+            stationary: None,
+            profiles: None,
+            density: None,
+            deposition: None,
+            fibre_radius: None,
+            snapshots: None,
+        }
+    }
+}
+
+/// `[outputs.stationary]` (no keys).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StationaryTable {}
+
+fn default_s_bins() -> usize {
+    20
+}
+
+/// `[outputs.profiles]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfilesTable {
+    /// Number of equal bins of s on [0, 1].
+    #[serde(default = "default_s_bins")]
+    pub s_bins: usize,
+}
+
+fn default_box() -> [f64; 3] {
+    [0.16, 0.08, 0.08]
+}
+fn default_cell() -> f64 {
+    1e-3
+}
+
+/// `[outputs.density]`: box `[0, L_x] × [−L_y/2, L_y/2] × [−L_z/2, L_z/2]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityTable {
+    /// Box edge lengths (m).
+    #[serde(default = "default_box")]
+    pub box_m: [f64; 3],
+    /// Cubic cell edge (m).
+    #[serde(default = "default_cell")]
+    pub cell_m: f64,
+}
+
+fn default_half_width() -> f64 {
+    0.04
+}
+
+/// `[outputs.deposition]`: square map `[−w, w]²` over (y, z).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepositionTable {
+    /// Half width `w` (m).
+    #[serde(default = "default_half_width")]
+    pub half_width_m: f64,
+    /// Square cell edge (m).
+    #[serde(default = "default_cell")]
+    pub cell_m: f64,
+}
+
+fn default_rmax() -> f64 {
+    2e-5
+}
+fn default_rbins() -> usize {
+    80
+}
+
+/// `[outputs.fibre_radius]`: equal bins on `[0, max_m]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FibreRadiusTable {
+    /// Upper end of the histogram (m); larger radii are counted as overflow.
+    #[serde(default = "default_rmax")]
+    pub max_m: f64,
+    /// Number of bins.
+    #[serde(default = "default_rbins")]
+    pub bins: usize,
+}
+
+/// `[outputs.snapshots]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnapshotsTable {
+    /// Interval between frames (s).
+    pub every_s: f64,
+}
+
+/// Largest field the density/deposition grids may allocate (cells): 8·10⁷ cells of u32 is
+/// 320 MB per trajectory, beyond which a finer grid is almost certainly a typo.
+const MAX_CELLS: f64 = 8e7;
+
+impl OutputsTable {
+    /// Validate; errors name `file` and the key.
+    pub fn validate(&self, file: &str) -> Result<()> {
+        let err = |key: &str, value: String, reason: &str| Error::Scene { file: file.to_string(), key: key.to_string(), reason: format!("value {value}: {reason}") };
+        let positive = |key: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be a positive finite number")) };
+        if !(self.after_first_hit_s >= 0.0 && self.after_first_hit_s.is_finite()) {
+            return Err(err("outputs.after_first_hit_s", self.after_first_hit_s.to_string(), "must be zero or a positive time in seconds"));
+        }
+        if let Some(s) = self.sample_every_s {
+            positive("outputs.sample_every_s", s)?;
+        }
+        if let Some(p) = &self.profiles {
+            if p.s_bins == 0 || p.s_bins > 10_000 {
+                return Err(err("outputs.profiles.s_bins", p.s_bins.to_string(), "must be between 1 and 10000"));
+            }
+        }
+        if let Some(d) = &self.density {
+            for (i, l) in d.box_m.iter().enumerate() {
+                positive(&format!("outputs.density.box_m[{i}]"), *l)?;
+            }
+            positive("outputs.density.cell_m", d.cell_m)?;
+            let cells: f64 = d.box_m.iter().map(|l| (l / d.cell_m).ceil()).product();
+            if cells > MAX_CELLS {
+                return Err(err("outputs.density.cell_m", d.cell_m.to_string(), &format!("gives {cells:.3e} cells; at most {MAX_CELLS:.0e} (use a coarser cell or a smaller box)")));
+            }
+        }
+        if let Some(d) = &self.deposition {
+            positive("outputs.deposition.half_width_m", d.half_width_m)?;
+            positive("outputs.deposition.cell_m", d.cell_m)?;
+            let cells = (2.0 * d.half_width_m / d.cell_m).ceil().powi(2);
+            if cells > MAX_CELLS {
+                return Err(err("outputs.deposition.cell_m", d.cell_m.to_string(), &format!("gives {cells:.3e} cells; at most {MAX_CELLS:.0e}")));
+            }
+        }
+        if let Some(f) = &self.fibre_radius {
+            positive("outputs.fibre_radius.max_m", f.max_m)?;
+            if f.bins == 0 || f.bins > 1_000_000 {
+                return Err(err("outputs.fibre_radius.bins", f.bins.to_string(), "must be between 1 and 1000000"));
+            }
+        }
+        if let Some(s) = &self.snapshots {
+            positive("outputs.snapshots.every_s", s.every_s)?;
+        }
+        Ok(())
+    }
+
+    /// Whether any observable samples the stationary window.
+    pub fn has_late(&self) -> bool {
+        self.stationary.is_some() || self.profiles.is_some() || self.density.is_some() || self.deposition.is_some() || self.fibre_radius.is_some()
+    }
+}
+
+/// Running mean and variance (Welford), mergeable (Chan et al.).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Moments {
+    /// Samples.
+    pub n: u64,
+    /// Mean.
+    pub mean: f64,
+    /// Sum of squared deviations.
+    pub m2: f64,
+}
+
+impl Moments {
+    /// Add a sample.
+    pub fn push(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+    }
+    /// Combine with another accumulator.
+    pub fn merge(&mut self, o: &Moments) {
+        if o.n == 0 {
+            return;
+        }
+        if self.n == 0 {
+            *self = *o;
+            return;
+        }
+        let n = self.n + o.n;
+        let d = o.mean - self.mean;
+        self.mean += d * o.n as f64 / n as f64;
+        self.m2 += o.m2 + d * d * (self.n as f64 * o.n as f64) / n as f64;
+        self.n = n;
+    }
+    /// Sample standard deviation (NaN below two samples).
+    pub fn sd(&self) -> f64 {
+        if self.n > 1 { (self.m2 / (self.n - 1) as f64).sqrt() } else { f64::NAN }
+    }
+    /// Mean, NaN without samples.
+    pub fn mean_or_nan(&self) -> f64 {
+        if self.n > 0 { self.mean } else { f64::NAN }
+    }
+}
+
+/// Histogram on log-spaced bins over `[lo, hi]`, with separate counts of zeros, of values in
+/// `(0, lo)` and above `hi`; quantiles by interpolation linear in log x inside a bin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogHist {
+    lo: f64,
+    hi: f64,
+    counts: Vec<u64>,
+    zeros: u64,
+    under: u64,
+    over: u64,
+}
+
+impl LogHist {
+    /// `bins` log-spaced bins on `[lo, hi]`.
+    pub fn new(lo: f64, hi: f64, bins: usize) -> Self {
+        LogHist { lo, hi, counts: vec![0; bins], zeros: 0, under: 0, over: 0 }
+    }
+    /// Add a sample (NaN is ignored by the caller's contract: it is counted as overflow so a
+    /// NaN cannot disappear silently).
+    pub fn push(&mut self, x: f64) {
+        if x == 0.0 {
+            self.zeros += 1;
+        } else if x < self.lo && x > 0.0 {
+            self.under += 1;
+        } else if !(x < self.hi) || x < 0.0 {
+            self.over += 1;
+        } else {
+            let nb = self.counts.len();
+            let i = (((x / self.lo).ln() / (self.hi / self.lo).ln()) * nb as f64) as usize;
+            self.counts[i.min(nb - 1)] += 1;
+        }
+    }
+    /// Total samples.
+    pub fn total(&self) -> u64 {
+        self.zeros + self.under + self.over + self.counts.iter().sum::<u64>()
+    }
+    /// Samples outside `[lo, hi)` other than zeros.
+    pub fn out_of_range(&self) -> u64 {
+        self.under + self.over
+    }
+    /// Add another histogram of the same bins.
+    pub fn merge(&mut self, o: &LogHist) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a += b;
+        }
+        self.zeros += o.zeros;
+        self.under += o.under;
+        self.over += o.over;
+    }
+    /// The `q`-quantile (NaN if empty). Quantiles falling among zeros are 0; among the
+    /// under/overflow they are clamped to `lo`/`hi` (the out-of-range count is reported).
+    pub fn quantile(&self, q: f64) -> f64 {
+        let total = self.total();
+        if total == 0 {
+            return f64::NAN;
+        }
+        let target = q * total as f64;
+        let mut c = self.zeros as f64;
+        if target <= c {
+            return 0.0;
+        }
+        c += self.under as f64;
+        if target <= c {
+            return self.lo;
+        }
+        let nb = self.counts.len();
+        let ratio = (self.hi / self.lo).ln() / nb as f64;
+        for (i, &k) in self.counts.iter().enumerate() {
+            if k > 0 && target <= c + k as f64 {
+                let frac = (target - c) / k as f64;
+                return self.lo * ((i as f64 + frac) * ratio).exp();
+            }
+            c += k as f64;
+        }
+        self.hi
+    }
+}
+
+/// Profile of one s-bin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SBin {
+    /// Radius samples (m).
+    pub radius: LogHist,
+    /// Curvature samples (1/m).
+    pub curvature: LogHist,
+    /// Curvature moments (1/m).
+    pub curvature_moments: Moments,
+}
+
+/// Stationary means of one run or an ensemble.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Stationary {
+    /// Full cone aperture `2 atan(yz/|x|)` (degrees): Table 3's Θ.
+    pub theta_full_deg: Moments,
+    /// The paper's formula `atan(yz/|x|)` (degrees), the half angle.
+    pub theta_paper_deg: Moments,
+    /// Jet length λ (m).
+    pub lambda: Moments,
+    /// Tortuosity Λ.
+    pub tortuosity: Moments,
+}
+
+impl Stationary {
+    fn merge(&mut self, o: &Stationary) {
+        self.theta_full_deg.merge(&o.theta_full_deg);
+        self.theta_paper_deg.merge(&o.theta_paper_deg);
+        self.lambda.merge(&o.lambda);
+        self.tortuosity.merge(&o.tortuosity);
+    }
+}
+
+/// A uniform 3-D grid of counts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Density {
+    /// Cells along x, y, z.
+    pub dims: [usize; 3],
+    /// Cell edge (m).
+    pub cell: f64,
+    /// Lower corner (m).
+    pub origin: [f64; 3],
+    /// Counts, x fastest.
+    pub counts: Vec<u32>,
+    /// Samples inside the box.
+    pub inside: u64,
+    /// Samples outside.
+    pub outside: u64,
+}
+
+impl Density {
+    fn new(t: &DensityTable) -> Self {
+        let dims = t.box_m.map(|l| (l / t.cell_m).round().max(1.0) as usize);
+        Density {
+            dims,
+            cell: t.cell_m,
+            origin: [0.0, -0.5 * t.box_m[1], -0.5 * t.box_m[2]],
+            counts: vec![0; dims[0] * dims[1] * dims[2]],
+            inside: 0,
+            outside: 0,
+        }
+    }
+    fn push(&mut self, r: V3) {
+        let c = [r.x, r.y, r.z];
+        let mut idx = [0usize; 3];
+        for d in 0..3 {
+            let f = (c[d] - self.origin[d]) / self.cell;
+            if !(f >= 0.0 && f < self.dims[d] as f64) {
+                self.outside += 1;
+                return;
+            }
+            idx[d] = f as usize;
+        }
+        let i = idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]);
+        self.counts[i] = self.counts[i].saturating_add(1);
+        self.inside += 1;
+    }
+    fn merge(&mut self, o: &Density) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a = a.saturating_add(*b);
+        }
+        self.inside += o.inside;
+        self.outside += o.outside;
+    }
+}
+
+/// A square 2-D grid of counts over (y, z).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map2 {
+    /// Cells per side.
+    pub side: usize,
+    /// Cell edge (m).
+    pub cell: f64,
+    /// Half width (m).
+    pub half_width: f64,
+    /// Counts, y fastest.
+    pub counts: Vec<u64>,
+    /// Contacts outside the map.
+    pub outside: u64,
+}
+
+impl Map2 {
+    fn new(t: &DepositionTable) -> Self {
+        let side = (2.0 * t.half_width_m / t.cell_m).round().max(1.0) as usize;
+        Map2 { side, cell: t.cell_m, half_width: t.half_width_m, counts: vec![0; side * side], outside: 0 }
+    }
+    fn push(&mut self, y: f64, z: f64) {
+        let fy = (y + self.half_width) / self.cell;
+        let fz = (z + self.half_width) / self.cell;
+        let s = self.side as f64;
+        if !(fy >= 0.0 && fy < s && fz >= 0.0 && fz < s) {
+            self.outside += 1;
+            return;
+        }
+        self.counts[fy as usize + self.side * fz as usize] += 1;
+    }
+    fn merge(&mut self, o: &Map2) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a += b;
+        }
+        self.outside += o.outside;
+    }
+    /// Total contacts inside the map.
+    pub fn inside(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+}
+
+/// Equal bins on `[0, max]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hist {
+    /// Upper end (m).
+    pub max: f64,
+    /// Counts.
+    pub counts: Vec<u64>,
+    /// Samples above `max` (or not finite).
+    pub over: u64,
+    /// Moments of all samples.
+    pub moments: Moments,
+}
+
+impl Hist {
+    fn push(&mut self, x: f64) {
+        self.moments.push(x);
+        let f = x / self.max * self.counts.len() as f64;
+        if f >= 0.0 && f < self.counts.len() as f64 {
+            self.counts[f as usize] += 1;
+        } else {
+            self.over += 1;
+        }
+    }
+    fn merge(&mut self, o: &Hist) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a += b;
+        }
+        self.over += o.over;
+        self.moments.merge(&o.moments);
+    }
+}
+
+/// Accumulated late observables of one trajectory (or, merged, of an ensemble).
+#[derive(Debug, Clone)]
+pub struct Observations {
+    /// Stationary Θ, λ, Λ.
+    pub stationary: Option<Stationary>,
+    /// Per-trajectory time means (for the ensemble's between-trajectory spread).
+    pub trajectory_means: Vec<[f64; 4]>,
+    /// Profiles along s.
+    pub profiles: Option<Vec<SBin>>,
+    /// Density field.
+    pub density: Option<Density>,
+    /// Deposition map.
+    pub deposition: Option<Map2>,
+    /// Fibre-radius histogram.
+    pub fibre_radius: Option<Hist>,
+    /// Late-window samples taken.
+    pub samples: u64,
+    /// Scratch: cumulative arclength per bead (reused, grows only).
+    arc: Vec<f64>,
+}
+
+impl Observations {
+    /// Empty accumulators for the tables present in `t`.
+    pub fn new(t: &OutputsTable) -> Self {
+        Observations {
+            stationary: t.stationary.as_ref().map(|_| Stationary::default()),
+            trajectory_means: Vec::new(),
+            profiles: t.profiles.as_ref().map(|p| {
+                (0..p.s_bins)
+                    .map(|_| SBin {
+                        // 1e-8..1e-2 m in 600 bins: 2.3 % per bin, far below the spread of a
+                        // jet radius; quantiles interpolate inside a bin.
+                        radius: LogHist::new(1e-8, 1e-2, 600),
+                        // Curvature radii from 0.1 µm to 10 m.
+                        curvature: LogHist::new(1e-1, 1e7, 800),
+                        curvature_moments: Moments::default(),
+                    })
+                    .collect()
+            }),
+            density: t.density.as_ref().map(Density::new),
+            deposition: t.deposition.as_ref().map(Map2::new),
+            fibre_radius: t.fibre_radius.as_ref().map(|f| Hist { max: f.max_m, counts: vec![0; f.bins], over: 0, moments: Moments::default() }),
+            samples: 0,
+            arc: Vec::new(),
+        }
+    }
+
+    /// Sample the state `x` at `t` (inside the window).
+    pub fn sample(&mut self, model: &JetModel, x: &[f64], t: f64) {
+        self.samples += 1;
+        let n = model.n();
+        if n == 0 {
+            return;
+        }
+        let r0 = model.nozzle.position(t);
+        if self.arc.len() < n + 1 {
+            self.arc.resize(n + 1, 0.0);
+        }
+        self.arc[0] = 0.0;
+        let mut prev = r0;
+        for k in 1..=n {
+            let r = JetModel::r(x, k);
+            self.arc[k] = self.arc[k - 1] + (r - prev).norm();
+            prev = r;
+        }
+        let lambda = self.arc[n];
+        if let Some(st) = self.stationary.as_mut() {
+            let lead = JetModel::r(x, n);
+            let yz = (lead.y * lead.y + lead.z * lead.z).sqrt();
+            let half = (yz / lead.x.abs()).atan().to_degrees();
+            st.theta_paper_deg.push(half);
+            st.theta_full_deg.push(2.0 * half);
+            st.lambda.push(lambda);
+            st.tortuosity.push(lambda / lead.norm());
+        }
+        if let Some(bins) = self.profiles.as_mut() {
+            let nb = bins.len();
+            let bin = |s: f64| ((s * nb as f64) as usize).min(nb - 1);
+            let upstream0 = match model.pending {
+                Some(_) => model.pending_position(r0, JetModel::r(x, 1)),
+                None => r0,
+            };
+            for k in 1..=n {
+                let l = self.arc[k] - self.arc[k - 1];
+                let s = if lambda > 0.0 { self.arc[k] / lambda } else { 0.0 };
+                let b = &mut bins[bin(s)];
+                b.radius.push((model.beads.volume[k - 1] / (std::f64::consts::PI * l)).sqrt());
+                if k < n {
+                    let up = if k == 1 { upstream0 } else { JetModel::r(x, k - 1) };
+                    let (kappa, _) = JetModel::curvature(JetModel::r(x, k + 1), JetModel::r(x, k), up);
+                    b.curvature.push(kappa);
+                    b.curvature_moments.push(kappa);
+                }
+            }
+        }
+        if let Some(d) = self.density.as_mut() {
+            for k in 1..=n {
+                if !model.beads.frozen[k - 1] {
+                    d.push(JetModel::r(x, k));
+                }
+            }
+        }
+    }
+
+    /// A bead froze at the collector at (y, z) inside the window.
+    pub fn contact(&mut self, y: f64, z: f64) {
+        if let Some(m) = self.deposition.as_mut() {
+            m.push(y, z);
+        }
+    }
+
+    /// A bead of deposited-fibre radius `a` was removed inside the window.
+    pub fn removal(&mut self, a: f64) {
+        if let Some(h) = self.fibre_radius.as_mut() {
+            h.push(a);
+        }
+    }
+
+    /// Close one trajectory: remember its time means for the ensemble spread.
+    pub fn finish_trajectory(&mut self) {
+        if let Some(s) = &self.stationary {
+            self.trajectory_means.push([s.theta_full_deg.mean_or_nan(), s.theta_paper_deg.mean_or_nan(), s.lambda.mean_or_nan(), s.tortuosity.mean_or_nan()]);
+        }
+    }
+
+    /// Add another trajectory's (or ensemble's) observations with the same tables.
+    pub fn merge(&mut self, o: &Observations) {
+        if let (Some(a), Some(b)) = (self.stationary.as_mut(), &o.stationary) {
+            a.merge(b);
+        }
+        self.trajectory_means.extend_from_slice(&o.trajectory_means);
+        if let (Some(a), Some(b)) = (self.profiles.as_mut(), &o.profiles) {
+            for (x, y) in a.iter_mut().zip(b) {
+                x.radius.merge(&y.radius);
+                x.curvature.merge(&y.curvature);
+                x.curvature_moments.merge(&y.curvature_moments);
+            }
+        }
+        if let (Some(a), Some(b)) = (self.density.as_mut(), &o.density) {
+            a.merge(b);
+        }
+        if let (Some(a), Some(b)) = (self.deposition.as_mut(), &o.deposition) {
+            a.merge(b);
+        }
+        if let (Some(a), Some(b)) = (self.fibre_radius.as_mut(), &o.fibre_radius) {
+            a.merge(b);
+        }
+        self.samples += o.samples;
+    }
+
+    /// Rows of the stationary summary: (name, unit, mean of trajectory means, pooled sample
+    /// SD, SE from the trajectory means, trajectories, samples).
+    pub fn stationary_rows(&self) -> Vec<(&'static str, &'static str, f64, f64, f64, usize, u64)> {
+        let Some(s) = &self.stationary else { return Vec::new() };
+        let items: [(&str, &str, &Moments); 4] = [
+            ("theta_full_deg", "deg", &s.theta_full_deg),
+            ("theta_paper_deg", "deg", &s.theta_paper_deg),
+            ("lambda_stationary", "m", &s.lambda),
+            ("tortuosity_stationary", "1", &s.tortuosity),
+        ];
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, (name, unit, m))| {
+                let means: Vec<f64> = self.trajectory_means.iter().map(|v| v[i]).filter(|v| v.is_finite()).collect();
+                let nt = means.len();
+                let (mean, se) = if nt > 0 {
+                    let mean = means.iter().sum::<f64>() / nt as f64;
+                    let se = if nt > 1 { (means.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (nt - 1) as f64 / nt as f64).sqrt() } else { f64::NAN };
+                    (mean, se)
+                } else {
+                    (m.mean_or_nan(), f64::NAN)
+                };
+                (*name, *unit, mean, m.sd(), se, nt, m.n)
+            })
+            .collect()
+    }
+
+    /// Write every present observable into `dir` (CSV, plus VTK for the density field and
+    /// SVG figures). `label` titles the figures.
+    pub fn write(&self, dir: &Path, label: &str) -> Result<()> {
+        if self.stationary.is_some() {
+            let mut c = CsvOut::create(dir.join("stationary.csv"), &["observable", "unit", "mean", "sd_pooled", "se", "trajectories", "samples"])?;
+            for (name, unit, mean, sd, se, nt, ns) in self.stationary_rows() {
+                c.row([name.to_string(), unit.to_string(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string()])?;
+            }
+            c.flush()?;
+        }
+        if let Some(bins) = &self.profiles {
+            let mut c = CsvOut::create(
+                dir.join("profiles.csv"),
+                &["s_low", "s_high", "radius_median_m", "radius_q25_m", "radius_q75_m", "radius_samples", "radius_out_of_range", "curvature_mean_per_m", "curvature_median_per_m", "curvature_q25_per_m", "curvature_q75_per_m", "curvature_samples"],
+            )?;
+            let nb = bins.len() as f64;
+            let mut med = Vec::new();
+            let mut kap = Vec::new();
+            for (i, b) in bins.iter().enumerate() {
+                let (lo, hi) = (i as f64 / nb, (i + 1) as f64 / nb);
+                let (r50, r25, r75) = (b.radius.quantile(0.5), b.radius.quantile(0.25), b.radius.quantile(0.75));
+                let (k50, k25, k75) = (b.curvature.quantile(0.5), b.curvature.quantile(0.25), b.curvature.quantile(0.75));
+                c.row([
+                    num(lo),
+                    num(hi),
+                    num(r50),
+                    num(r25),
+                    num(r75),
+                    b.radius.total().to_string(),
+                    b.radius.out_of_range().to_string(),
+                    num(b.curvature_moments.mean_or_nan()),
+                    num(k50),
+                    num(k25),
+                    num(k75),
+                    b.curvature_moments.n.to_string(),
+                ])?;
+                let s = 0.5 * (lo + hi);
+                med.push((s, r50 * 1e6, r25 * 1e6, r75 * 1e6));
+                kap.push((s, k50, k25, k75));
+            }
+            c.flush()?;
+            if med.iter().any(|p| p.1.is_finite()) {
+                crate::plot::maps::lines(
+                    &dir.join("profiles_radius.svg"),
+                    &format!("{label}: jet radius along s (median, IQR)"),
+                    "s (0 = nozzle, 1 = collector)",
+                    "radius a (µm)",
+                    &[("median radius", med)],
+                    false,
+                )?;
+            }
+            if kap.iter().any(|p| p.1.is_finite() && p.1 > 0.0) {
+                crate::plot::maps::lines(&dir.join("profiles_curvature.svg"), &format!("{label}: curvature along s (median, IQR)"), "s", "curvature κ (1/m)", &[("median κ", kap)], true)?;
+            }
+        }
+        if let Some(d) = &self.density {
+            write_density(dir, d)?;
+            // A projection on (x, y) for a quick look: the cone seen from the side.
+            let (nx, ny, nz) = (d.dims[0], d.dims[1], d.dims[2]);
+            let mut proj = vec![0u64; nx * ny];
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        proj[i + nx * j] += d.counts[i + nx * (j + ny * k)] as u64;
+                    }
+                }
+            }
+            if d.inside > 0 {
+                let tot = d.inside as f64;
+                let vals: Vec<f64> = proj.iter().map(|&c| c as f64 / tot).collect();
+                crate::plot::maps::heatmap(
+                    &dir.join("density_xy.svg"),
+                    &format!("{label}: bead density projected on (x, y)"),
+                    ("x (cm)", d.origin[0] * 100.0, (d.origin[0] + nx as f64 * d.cell) * 100.0, nx),
+                    ("y (cm)", d.origin[1] * 100.0, (d.origin[1] + ny as f64 * d.cell) * 100.0, ny),
+                    &vals,
+                )?;
+            }
+        }
+        if let Some(m) = &self.deposition {
+            let tot = m.inside();
+            let mut c = CsvOut::create(dir.join("deposition.csv"), &["y_m", "z_m", "count", "probability"])?;
+            for iz in 0..m.side {
+                for iy in 0..m.side {
+                    let cnt = m.counts[iy + m.side * iz];
+                    let p = if tot > 0 { cnt as f64 / tot as f64 } else { f64::NAN };
+                    c.row([num(-m.half_width + (iy as f64 + 0.5) * m.cell), num(-m.half_width + (iz as f64 + 0.5) * m.cell), cnt.to_string(), num(p)])?;
+                }
+            }
+            c.flush()?;
+            if tot > 0 {
+                let vals: Vec<f64> = m.counts.iter().map(|&c| c as f64 / tot as f64).collect();
+                let w = m.half_width * 100.0;
+                crate::plot::maps::heatmap(&dir.join("deposition.svg"), &format!("{label}: deposition on the collector"), ("y (cm)", -w, w, m.side), ("z (cm)", -w, w, m.side), &vals)?;
+            }
+        }
+        if let Some(h) = &self.fibre_radius {
+            let tot: u64 = h.counts.iter().sum::<u64>() + h.over;
+            let nb = h.counts.len() as f64;
+            let w = h.max / nb;
+            let mut c = CsvOut::create(dir.join("fibre_radius.csv"), &["radius_low_m", "radius_high_m", "count", "probability", "density_per_m"])?;
+            let mut pts = Vec::new();
+            for (i, &k) in h.counts.iter().enumerate() {
+                let p = if tot > 0 { k as f64 / tot as f64 } else { f64::NAN };
+                c.row([num(i as f64 * w), num((i + 1) as f64 * w), k.to_string(), num(p), num(p / w)])?;
+                pts.push(((i as f64 + 0.5) * w * 1e6, p, p, p));
+            }
+            c.row([num(h.max), "inf".into(), h.over.to_string(), num(if tot > 0 { h.over as f64 / tot as f64 } else { f64::NAN }), "nan".into()])?;
+            c.flush()?;
+            if tot > 0 {
+                crate::plot::maps::lines(&dir.join("fibre_radius.svg"), &format!("{label}: deposited fibre radius"), "radius (µm)", "probability per bin", &[("fibres", pts)], false)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `density.csv` (non-empty cells only) and `density.vtk` (legacy VTK STRUCTURED_POINTS,
+/// cell data, binary big-endian float32 as the format requires; ParaView draws the paper's
+/// ρ̃ = 0.001 isosurface from it after a cell-to-point filter).
+fn write_density(dir: &Path, d: &Density) -> Result<()> {
+    let tot = d.inside.max(1) as f64;
+    let mut c = CsvOut::create(dir.join("density.csv"), &["i", "j", "k", "x_m", "y_m", "z_m", "count", "probability"])?;
+    let (nx, ny) = (d.dims[0], d.dims[1]);
+    for (idx, &cnt) in d.counts.iter().enumerate() {
+        if cnt == 0 {
+            continue;
+        }
+        let (i, j, k) = (idx % nx, (idx / nx) % ny, idx / (nx * ny));
+        let centre = |a: usize, o: f64| o + (a as f64 + 0.5) * d.cell;
+        c.row([i.to_string(), j.to_string(), k.to_string(), num(centre(i, d.origin[0])), num(centre(j, d.origin[1])), num(centre(k, d.origin[2])), cnt.to_string(), num(cnt as f64 / tot)])?;
+    }
+    c.flush()?;
+    let path = dir.join("density.vtk");
+    let io = |e| Error::io(&path, e);
+    let f = std::fs::File::create(&path).map_err(io)?;
+    let mut w = std::io::BufWriter::new(f);
+    write!(
+        w,
+        "# vtk DataFile Version 3.0\njetsde bead density (probability per cell; inside {} outside {})\nBINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS {} {} {}\nORIGIN {} {} {}\nSPACING {} {} {}\nCELL_DATA {}\nSCALARS probability float 1\nLOOKUP_TABLE default\n",
+        d.inside, d.outside, d.dims[0] + 1, d.dims[1] + 1, d.dims[2] + 1, d.origin[0], d.origin[1], d.origin[2], d.cell, d.cell, d.cell, d.counts.len()
+    )
+    .map_err(io)?;
+    for &cnt in &d.counts {
+        w.write_all(&((cnt as f64 / tot) as f32).to_be_bytes()).map_err(io)?;
+    }
+    w.write_all(b"\n").map_err(io)?;
+    w.flush().map_err(io)
+}
+
+/// The late-observable driver of a run: when the window opens, what to sample when.
+#[derive(Debug, Clone)]
+pub struct Late {
+    /// Accumulators.
+    pub obs: Observations,
+    /// Seconds after t_first at which the window opens.
+    pub after: f64,
+    /// Steps between samples.
+    pub every: u64,
+}
+
+impl Late {
+    /// From the scene's table and the run's step.
+    pub fn new(t: &OutputsTable, dt: f64) -> Self {
+        let every = t.sample_every_s.map(|s| ((s / dt).round() as u64).max(1)).unwrap_or(1);
+        Late { obs: Observations::new(t), after: t.after_first_hit_s, every }
+    }
+    /// Whether `t` is inside the window given the first hit (if any).
+    pub fn open(&self, t: f64, t_first: Option<f64>) -> bool {
+        t_first.is_some_and(|tf| t >= tf + self.after)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moments_merge_equals_pooled() {
+        let xs: Vec<f64> = (0..50).map(|i| ((i * 37) % 11) as f64 * 0.3 - 1.0).collect();
+        let mut all = Moments::default();
+        xs.iter().for_each(|&x| all.push(x));
+        let (mut a, mut b) = (Moments::default(), Moments::default());
+        xs[..17].iter().for_each(|&x| a.push(x));
+        xs[17..].iter().for_each(|&x| b.push(x));
+        a.merge(&b);
+        assert_eq!(a.n, all.n);
+        assert!((a.mean - all.mean).abs() < 1e-14);
+        assert!((a.sd() - all.sd()).abs() < 1e-13);
+    }
+
+    #[test]
+    fn log_hist_quantiles_of_known_sample() {
+        // 1..=1000 µm uniformly: the median is 500.5 µm; bins of 2.3 % bound the error.
+        let mut h = LogHist::new(1e-8, 1e-2, 600);
+        for i in 1..=1000 {
+            h.push(i as f64 * 1e-6);
+        }
+        let m = h.quantile(0.5);
+        assert!((m / 500.5e-6 - 1.0).abs() < 0.025, "median {m}");
+        let q = h.quantile(0.25);
+        assert!((q / 250.5e-6 - 1.0).abs() < 0.025, "q25 {q}");
+        h.push(0.0);
+        h.push(1.0);
+        assert_eq!(h.total(), 1002);
+        assert_eq!(h.out_of_range(), 1);
+        assert_eq!(h.quantile(0.0), 0.0);
+    }
+}
