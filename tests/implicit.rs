@@ -19,8 +19,6 @@
 //! - the MS-stability boundary measured by `jetsde stability` agrees with the analytic one
 //!   within the grid resolution for EM and θ-EM, and `E X_n² = (E R²)ⁿ` through `solve`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use jetsde::Error;
@@ -42,37 +40,8 @@ use statrs::distribution::{ContinuousCDF, Normal};
 // Allocation counting, per thread (other tests of this binary run in parallel on other threads).
 // ---------------------------------------------------------------------------------------------
 
-struct CountAlloc;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    // `try_with`: no panic while a thread's locals are being torn down.
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for CountAlloc {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: CountAlloc = CountAlloc;
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+mod common;
+use common::allocs;
 
 // ---------------------------------------------------------------------------------------------
 // Model wrappers

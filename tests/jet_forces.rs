@@ -9,8 +9,6 @@
 //! order, so they agree to a few ulps of the largest term; 1e-12 relative leaves room for the
 //! cancellations in sums of forces (Coulomb kernel reordering is ≤ 1.2e-14, coulomb.rs docs).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use jetsde::jet::model::JetModel;
 use jetsde::jet::params::COULOMB_K;
@@ -25,35 +23,8 @@ type V3 = Vector3<f64>;
 // Allocation counter, per thread (the test harness runs tests on several threads).
 // ---------------------------------------------------------------------------------------------
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+mod common;
+use common::allocs;
 
 // ---------------------------------------------------------------------------------------------
 // Scenes and states
