@@ -2,27 +2,40 @@
 //!
 //! For N = 150, 500, 2000, 5000 beads (uniform in the unit cube, charges in [0.5, 1.5), radii
 //! in [0.01, 0.11), fixed seed), each iteration is one full force evaluation
-//! `Coulomb::forces` (or `forces_par`), i.e. N(N−1) ordered pair interactions: the criterion
-//! throughput is `Elements(N(N−1))`, so `1/thrpt` is the time per pair.
+//! `Coulomb::forces` (or `forces_par`), i.e. N(N−1) ordered pair interactions, whichever
+//! kernel: the criterion throughput is `Elements(N(N−1))`, so `1/thrpt` is the time per
+//! **ordered** pair, time / N(N−1). The full-row kernels evaluate each ordered pair; the
+//! symmetric ones evaluate each unordered pair once, so their time per *evaluated* (unordered)
+//! pair, time / (N(N−1)/2), is twice the figure criterion prints.
 //!
-//! Functions, for both laws (`inverse-square`, `softened`):
-//! - `scalar`, `lanes`: those kernels, one thread;
+//! Functions, for both laws (`inverse-square`, `softened`), one thread unless `par2`:
+//! - `scalar`, `lanes`: the full-row kernels;
 //! - `simd-<path>`: `Kernel::Simd` pinned to each SIMD path this CPU supports (`avx512`,
-//!   `avx2`), one thread;
-//! - `simd-par2`: `Kernel::Simd` (best path) through `forces_par` on a 2-thread rayon pool.
+//!   `avx2`);
+//! - `sym-lanes`: `Kernel::SymmetricLanes`;
+//! - `sym-<path>`: `Kernel::Symmetric` pinned to each SIMD path this CPU supports;
+//! - `simd-par2`, `sym-par2`: `Kernel::Simd` / `Kernel::Symmetric` (best path) through
+//!   `forces_par` on a 2-thread rayon pool.
 //!
-//! Run: `cargo bench --bench coulomb -- --noplot`
+//! Group `coulomb-threads/N=<n>` (inverse-square only, n = 50 … 300): `simd`, `sym` against
+//! their `par2` forms, for the n from which two threads pay. (Below
+//! `coulomb::SYM_SPLIT_MIN` the symmetric `forces_par` is the serial call.)
+//!
+//! The symmetric kernels' block buffers are reserved before timing (as the jet does).
+//!
+//! Run: `cargo bench --bench coulomb -- --noplot` (one group: append e.g. `'N=2000/'`).
 
 mod common;
 
 use std::hint::black_box;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main, measurement::WallTime};
 use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
 use rand_core::Rng;
 
 const SIZES: [usize; 4] = [150, 500, 2000, 5000];
+const THREAD_SIZES: [usize; 6] = [50, 100, 150, 200, 300, 500];
 
 struct State {
     x: Vec<f64>,
@@ -46,47 +59,77 @@ fn state(n: usize) -> State {
     s
 }
 
+fn law_name(law: CoulombLaw) -> &'static str {
+    match law {
+        CoulombLaw::InverseSquare => "inverse-square",
+        CoulombLaw::Softened => "softened",
+    }
+}
+
+/// Time `k` on `s` (serial, or `forces_par` inside `pool`).
+fn time(g: &mut BenchmarkGroup<'_, WallTime>, id: String, k: &Coulomb, s: &State, pool: Option<&rayon::ThreadPool>) {
+    let n = s.x.len();
+    let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    g.bench_function(id, |b| match pool {
+        None => b.iter(|| {
+            k.forces(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
+            black_box(&fx);
+        }),
+        Some(p) => p.install(|| {
+            b.iter(|| {
+                k.forces_par(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
+                black_box(&fx);
+            })
+        }),
+    });
+    assert!(fx.iter().all(|v| v.is_finite()));
+}
+
+fn reserved(mut k: Coulomb, n: usize) -> Coulomb {
+    k.reserve(n);
+    k
+}
+
 fn bench(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("2-thread pool");
     eprintln!("coulomb bench: best SIMD path on this CPU = {:?}", SimdPath::detect());
     for n in SIZES {
         let s = state(n);
-        let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let mut g = c.benchmark_group(format!("coulomb/N={n}"));
         g.throughput(Throughput::Elements((n * (n - 1)) as u64));
         for law in [CoulombLaw::InverseSquare, CoulombLaw::Softened] {
-            let lname = match law {
-                CoulombLaw::InverseSquare => "inverse-square",
-                CoulombLaw::Softened => "softened",
-            };
+            let lname = law_name(law);
             let mut kernels = vec![
                 ("scalar".to_string(), Coulomb::new(law, Kernel::Scalar)),
                 ("lanes".to_string(), Coulomb::new(law, Kernel::Lanes)),
+                ("sym-lanes".to_string(), reserved(Coulomb::new(law, Kernel::SymmetricLanes), n)),
             ];
             for p in [SimdPath::Avx512, SimdPath::Avx2] {
                 if let Ok(k) = Coulomb::with_simd_path(law, p) {
                     kernels.push((format!("simd-{}", p.name()), k));
                 }
+                if let Ok(k) = Coulomb::symmetric_with_simd_path(law, p) {
+                    kernels.push((format!("sym-{}", p.name()), reserved(k, n)));
+                }
             }
             for (kname, k) in &kernels {
-                g.bench_function(format!("{lname}/{kname}"), |b| {
-                    b.iter(|| {
-                        k.forces(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
-                        black_box(&fx);
-                    })
-                });
+                time(&mut g, format!("{lname}/{kname}"), k, &s, None);
             }
-            let k = Coulomb::new(law, Kernel::Simd);
-            g.bench_function(format!("{lname}/simd-par2"), |b| {
-                pool.install(|| {
-                    b.iter(|| {
-                        k.forces_par(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
-                        black_box(&fx);
-                    })
-                })
-            });
-            assert!(fx.iter().all(|v| v.is_finite()));
+            time(&mut g, format!("{lname}/simd-par2"), &Coulomb::new(law, Kernel::Simd), &s, Some(&pool));
+            time(&mut g, format!("{lname}/sym-par2"), &reserved(Coulomb::new(law, Kernel::Symmetric), n), &s, Some(&pool));
         }
+        g.finish();
+    }
+    let law = CoulombLaw::InverseSquare;
+    for n in THREAD_SIZES {
+        let s = state(n);
+        let mut g = c.benchmark_group(format!("coulomb-threads/N={n}"));
+        g.throughput(Throughput::Elements((n * (n - 1)) as u64));
+        let (simd, sym) = (Coulomb::new(law, Kernel::Simd), reserved(Coulomb::new(law, Kernel::Symmetric), n));
+        time(&mut g, "simd".into(), &simd, &s, None);
+        time(&mut g, "simd-par2".into(), &simd, &s, Some(&pool));
+        time(&mut g, "sym".into(), &sym, &s, None);
+        time(&mut g, "sym-par2".into(), &sym, &s, Some(&pool));
         g.finish();
     }
 }

@@ -1,44 +1,26 @@
 //! The dense Coulomb kernel (`jetsde::jet::coulomb`): every kernel against the scalar oracle,
 //! the parallel form against the serial one, Newton's third law, hand-computed cases for both
-//! laws, and the exclusion of uncharged (frozen) beads.
+//! laws, and the exclusion of uncharged (frozen) beads; for the symmetric (each-pair-once)
+//! kernels also jet-like geometries, thread-count and scheduling independence, and the block
+//! buffers (no allocation after `reserve`).
 //!
 //! Tolerances: kernels differ from the oracle only by summation order and by a few ulp in the
-//! Newton-refined `1/R` and `1/(R + a)`. Each component is therefore compared relative to the
-//! force magnitude `|F_i|` at 1e-12. A wrong weight, a missed pair or a wrong radius misses by
-//! orders of magnitude more. Beads with `F_i = 0` in the oracle must be exactly 0 in all.
+//! weights (`1/R` Newton-refined, or `q_i q_j / den` in one division instead of `q_i · q_j/den`).
+//! Each component is therefore compared relative to the force magnitude `|F_i|` at 1e-12. A
+//! wrong weight, a missed pair or a wrong radius misses by orders of magnitude more. Beads with
+//! `F_i = 0` in the oracle must be exactly 0 in all. The jet-like test adds a floor to that
+//! norm (see `jet_like_geometries_symmetric_against_scalar`).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod common;
 
+use common::allocs;
 use jetsde::brownian::rng::{KeyedRng, combine};
-use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
+use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SYM_SPLIT_MIN, SimdPath};
 use rand_core::Rng;
 
 const LAWS: [CoulombLaw; 2] = [CoulombLaw::InverseSquare, CoulombLaw::Softened];
 const SIZES: [usize; 11] = [1, 2, 3, 7, 8, 9, 15, 16, 17, 150, 1000];
 const REL_TOL: f64 = 1e-12;
-
-/// Counts allocations per thread (tests run concurrently; a const-initialised thread-local
-/// does not itself allocate).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-#[global_allocator]
-static A: Counting = Counting;
 
 /// Structure-of-arrays bead state.
 #[derive(Clone, Debug)]
@@ -112,18 +94,30 @@ fn pool(n: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
 }
 
-/// Every implementation available on this machine, by name.
+/// Every implementation available on this machine except the oracle, by name: full rows
+/// (lanes, simd) and symmetric (each pair once), each SIMD form also pinned to every path this
+/// CPU runs, so that an AVX-512 machine tests its AVX-512 and AVX2 paths.
 fn kernels(law: CoulombLaw) -> Vec<(String, Coulomb)> {
     let mut v = vec![
         ("lanes".to_string(), Coulomb::new(law, Kernel::Lanes)),
         ("simd(best)".to_string(), Coulomb::new(law, Kernel::Simd)),
+        ("sym-lanes".to_string(), Coulomb::new(law, Kernel::SymmetricLanes)),
+        ("sym(best)".to_string(), Coulomb::new(law, Kernel::Symmetric)),
     ];
     for p in [SimdPath::Avx512, SimdPath::Avx2] {
         if let Ok(k) = Coulomb::with_simd_path(law, p) {
             v.push((format!("simd({})", p.name()), k));
         }
+        if let Ok(k) = Coulomb::symmetric_with_simd_path(law, p) {
+            v.push((format!("sym({})", p.name()), k));
+        }
     }
     v
+}
+
+/// The symmetric kernels only (as in [`kernels`]).
+fn symmetric_kernels(law: CoulombLaw) -> Vec<(String, Coulomb)> {
+    kernels(law).into_iter().filter(|(_, k)| k.kernel().is_symmetric()).collect()
 }
 
 #[test]
@@ -156,11 +150,18 @@ fn all_kernels_agree_with_scalar_serial_and_parallel() {
 }
 
 #[test]
-fn kernel_best_is_simd_on_x86_with_avx() {
+fn kernel_best_is_symmetric_on_the_best_simd_path() {
     let has = SimdPath::detect();
-    assert_eq!(Kernel::best() == Kernel::Simd, has.is_some());
+    assert_eq!(Kernel::best(), Kernel::Symmetric);
+    assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::Symmetric).simd_path(), has);
     assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::Simd).simd_path(), has);
     assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::Lanes).simd_path(), None);
+    assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::SymmetricLanes).simd_path(), None);
+    // An unsupported path is refused, for both kernel families.
+    for p in [SimdPath::Avx512, SimdPath::Avx2] {
+        assert_eq!(Coulomb::with_simd_path(CoulombLaw::Softened, p).is_ok(), p.supported());
+        assert_eq!(Coulomb::symmetric_with_simd_path(CoulombLaw::Softened, p).is_ok(), p.supported());
+    }
 }
 
 #[test]
@@ -301,7 +302,7 @@ fn bad_lengths_are_errors_not_panics() {
     let v = vec![0.0; 4];
     let short = vec![0.0; 3];
     let (mut fx, mut fy, mut fz) = (vec![7.0; 4], vec![7.0; 4], vec![7.0; 4]);
-    for kernel in [Kernel::Scalar, Kernel::Lanes, Kernel::Simd] {
+    for kernel in [Kernel::Scalar, Kernel::Lanes, Kernel::Simd, Kernel::SymmetricLanes, Kernel::Symmetric] {
         fx.fill(7.0);
         let soft = Coulomb::new(CoulombLaw::Softened, kernel);
         let inv = Coulomb::new(CoulombLaw::InverseSquare, kernel);
@@ -352,11 +353,235 @@ fn serial_forces_do_not_allocate() {
         let c = cloud(41, 150, false, false);
         let n = c.x.len();
         let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        for (name, k) in all_kernels(law) {
-            let before = ALLOCS.with(|a| a.get());
+        for (name, mut k) in all_kernels(law) {
+            // The symmetric kernels' block buffers (n ≥ SYM_SPLIT_MIN): sized up front here, as
+            // the jet does when its bead set changes. A no-op for the others.
+            k.reserve(n);
+            let before = allocs();
             k.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
-            let after = ALLOCS.with(|a| a.get());
+            let after = allocs();
             assert_eq!(after, before, "{name} {law:?} allocated");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Symmetric kernels (each unordered pair once)
+// ---------------------------------------------------------------------------------------------
+
+/// A jet-like chain of n ≥ 2 points in the kernel's upstream-first order, in metres and
+/// coulombs-like units: the nozzle point (index 0, charge 1, radius a0), a pending bead at
+/// 0.4 l from it with a ramped charge 0.3 (index 1, radius a0), then beads spaced l, stretching
+/// to 4 l downstream, on a helix whose radius grows as k^1.5 (nearly collinear near the nozzle,
+/// close neighbours throughout). Radii shrink with the stretch (a0 for the first two beads, as
+/// JETSPIN). If `frozen`, the last fifth (at least one bead, for n ≥ 4) is uncharged, as beads
+/// on the collector are. If `straight`, no helix and equal spacing: the worst case for
+/// cancellation (a middle bead feels ≈ 0 by symmetry).
+fn jet_chain(seed: u64, n: usize, frozen: bool, straight: bool) -> Cloud {
+    let mut rng = KeyedRng::new(combine(seed, n as u64));
+    let (l, a0) = (1e-3, 2e-4);
+    let mut c = Cloud { x: vec![0.0], y: vec![0.0], z: vec![0.0], q: vec![1.0], a: vec![a0] };
+    if n >= 2 {
+        c.x.push(0.4 * l);
+        c.y.push(0.0);
+        c.z.push(0.0);
+        c.q.push(0.3);
+        c.a.push(a0);
+    }
+    let mut xk = 0.4 * l;
+    for k in 2..n {
+        let stretch = if straight { 1.0 } else { 1.0 + 3.0 * k as f64 / n as f64 };
+        xk += l * stretch;
+        let (amp, ph) =
+            if straight { (0.0, 0.0) } else { (1e-3 * l * (k as f64).powf(1.5) * (1.0 + 0.1 * uniform(&mut rng)), 0.3 * k as f64) };
+        c.x.push(xk);
+        c.y.push(amp * ph.cos());
+        c.z.push(amp * ph.sin());
+        c.q.push(if frozen && n >= 4 && k >= n - (n / 5).max(1) { 0.0 } else { 1.0 });
+        c.a.push(if k <= 2 { a0 } else { a0 / stretch.sqrt() });
+    }
+    c
+}
+
+/// Largest `|F − G|_component / max(|G_i|, κ max_k |G_k|)` over beads, and the worst bead.
+fn max_err_floored(f: &F3, g: &F3, kappa: f64, what: &str) -> (f64, usize) {
+    let mag = |i: usize| (g.0[i] * g.0[i] + g.1[i] * g.1[i] + g.2[i] * g.2[i]).sqrt();
+    let gmax = (0..g.0.len()).map(mag).fold(0.0, f64::max);
+    let mut worst = (0.0, 0);
+    for i in 0..g.0.len() {
+        let d = [(f.0[i] - g.0[i]).abs(), (f.1[i] - g.1[i]).abs(), (f.2[i] - g.2[i]).abs()];
+        assert!(d.iter().all(|v| v.is_finite()), "{what}: non-finite force at bead {i}");
+        let scale = mag(i).max(kappa * gmax);
+        if scale == 0.0 {
+            assert_eq!((f.0[i], f.1[i], f.2[i]), (0.0, 0.0, 0.0), "{what}: bead {i} should feel no force");
+        } else if d[0].max(d[1]).max(d[2]) / scale > worst.0 {
+            worst = (d[0].max(d[1]).max(d[2]) / scale, i);
+        }
+    }
+    worst
+}
+
+/// Sizes around the vector widths (4, 8) and the block split, up to a few thousand.
+const SYM_SIZES: [usize; 15] = [2, 3, 4, 5, 7, 8, 9, 16, 17, 33, 149, 150, 151, 500, 2999];
+
+/// The norm: each component relative to `|F_i|`, floored at 1e-2 of the largest force in the
+/// configuration, at 1e-12; i.e. an error up to 1e-14 max_k |F_k| is accepted on any bead.
+/// Why the floor: both sums add the same terms, each within a few ulp, in different orders, so
+/// their difference is bounded by ≈ n ε Σ_j |term_ij| (typically √n ε Σ_j |term_ij|), not by
+/// ε |F_i|. Where the terms cancel, |F_i| ≪ Σ_j |term_ij|: in a straight, evenly charged chain
+/// a middle bead feels ≈ 0 by symmetry, and no reordering can match the oracle relative to that.
+/// For like charges Σ_j |term_ij| ≤ 2 max_k |F_k| (an end bead feels its one-sided sum
+/// undiminished), so √n ε · 2 max|F| ≈ 1.2e-14 max|F| at n = 3000 is the scale of honest
+/// round-off; the oracle's own sequential sum is off by 4e-15 relative at the nozzle bead there,
+/// in every kernel's comparison alike. A wrong or missing pair, even the weakest one
+/// (1/3000² ≈ 1e-7 of the largest term), misses by orders of magnitude more. On the curved
+/// chains no bead needs the floor: the error relative to `|F_i|` alone stays ≈ 1e-13 there
+/// (asserted and printed), as for the full-row kernels.
+const FLOOR: f64 = 1e-2;
+
+#[test]
+fn jet_like_geometries_symmetric_against_scalar() {
+    for law in LAWS {
+        let oracle = Coulomb::new(law, Kernel::Scalar);
+        for (name, k) in symmetric_kernels(law) {
+            let (mut worst_curved, mut worst_straight) = (0.0f64, 0.0f64);
+            for &n in &SYM_SIZES {
+                for (frozen, straight) in [(false, false), (true, false), (true, true)] {
+                    let c = jet_chain(51, n, frozen, straight);
+                    let g = run(&oracle, &c, false);
+                    let f = run(&k, &c, false);
+                    let what = format!("{name} {law:?} n={n} frozen={frozen} straight={straight}");
+                    let (e, i) = max_err_floored(&f, &g, FLOOR, &what);
+                    assert!(e <= REL_TOL, "{what}: error {e:e} at bead {i}");
+                    if straight {
+                        worst_straight = worst_straight.max(e);
+                    } else {
+                        // The unfloored norm holds on the curved chains.
+                        let (e0, i0) = max_err_floored(&f, &g, 0.0, &what);
+                        assert!(e0 <= REL_TOL, "{what}: error {e0:e} relative to |F_i| at bead {i0}");
+                        worst_curved = worst_curved.max(e0);
+                    }
+                    if frozen {
+                        for i in (0..n).filter(|&i| c.q[i] == 0.0) {
+                            assert_eq!((f.0[i], f.1[i], f.2[i]), (0.0, 0.0, 0.0), "{what}: frozen bead {i}");
+                        }
+                    }
+                }
+            }
+            eprintln!(
+                "{name:10} {law:?}: jet chains, max error vs |F_i| {worst_curved:.2e}; straight chains (floored norm) {worst_straight:.2e}"
+            );
+        }
+    }
+}
+
+/// Random clouds (both charge signs, uncharged beads, a coincident pair) at the sizes above:
+/// the plain `|F_i|` norm.
+#[test]
+fn random_clouds_symmetric_against_scalar() {
+    for law in LAWS {
+        let oracle = Coulomb::new(law, Kernel::Scalar);
+        for (name, k) in symmetric_kernels(law) {
+            let mut worst: f64 = 0.0;
+            for &n in &SYM_SIZES {
+                for (seed, equal) in [(61, false), (62, true)] {
+                    let c = cloud(seed, n, equal, false);
+                    let what = format!("{name} {law:?} n={n} equal={equal}");
+                    let e = max_rel_err(&run(&k, &c, false), &run(&oracle, &c, false), &what);
+                    assert!(e <= REL_TOL, "{what}: relative error {e:e}");
+                    worst = worst.max(e);
+                }
+            }
+            eprintln!("{name:10} {law:?}: random clouds, max error vs |F_i| {worst:.2e}");
+        }
+    }
+}
+
+fn bits(f: &F3) -> Vec<u64> {
+    f.0.iter().chain(&f.1).chain(&f.2).map(|v| v.to_bits()).collect()
+}
+
+/// The blocks are fixed by n, and each block has its own buffer reduced in a fixed order, so
+/// the bits do not depend on the number of threads nor on which thread runs which block:
+/// serial, and pools of 1, 2 and 3 threads, repeated, also with a pool thread kept busy (so
+/// that the blocks are picked up in another order or all by one thread).
+#[test]
+fn symmetric_bits_do_not_depend_on_threads_or_scheduling() {
+    let pools = [pool(1), pool(2), pool(3)];
+    for law in LAWS {
+        for (name, k) in symmetric_kernels(law) {
+            for &n in &[SYM_SPLIT_MIN - 1, SYM_SPLIT_MIN, SYM_SPLIT_MIN + 1, 1000, 2999] {
+                for c in [jet_chain(71, n, true, false), cloud(72, n, false, false)] {
+                    let want = bits(&run(&k, &c, false));
+                    for (t, p) in pools.iter().enumerate() {
+                        for rep in 0..3 {
+                            let got = p.install(|| run(&k, &c, true));
+                            assert_eq!(bits(&got), want, "{name} {law:?} n={n}: {} threads, repeat {rep}", t + 1);
+                        }
+                        let busy =
+                            p.install(|| rayon::join(|| std::thread::sleep(std::time::Duration::from_millis(2)), || run(&k, &c, true)).1);
+                        assert_eq!(bits(&busy), want, "{name} {law:?} n={n}: {} threads, one busy", t + 1);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Round-off differs from the full-row kernels, but the result is the same force field: the
+/// symmetric kernel against the full-row SIMD kernel on a jet chain, to the oracle tolerance.
+#[test]
+fn symmetric_and_full_row_agree() {
+    for law in LAWS {
+        let c = jet_chain(81, 2999, true, false);
+        let full = run(&Coulomb::new(law, Kernel::Simd), &c, false);
+        let sym = run(&Coulomb::new(law, Kernel::Symmetric), &c, false);
+        let e = max_rel_err(&sym, &full, &format!("{law:?}"));
+        assert!(e <= REL_TOL, "{law:?}: {e:e}");
+    }
+}
+
+/// `reserve(n)` sizes the block buffers: afterwards neither `forces` nor `forces_par` (on the
+/// calling thread) allocates for any n up to it. Without it, the first call at a larger n grows
+/// them, once.
+#[test]
+fn symmetric_buffers_reserve_and_growth() {
+    let two = pool(2);
+    for law in LAWS {
+        for (name, mut k) in symmetric_kernels(law) {
+            k.reserve(2000);
+            for &n in &[10usize, SYM_SPLIT_MIN, 1999, 2000] {
+                let c = cloud(91, n, false, false);
+                let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                // Warm the pool (its first job may allocate its own bookkeeping).
+                two.install(|| k.forces_par(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz)).unwrap();
+                let before = allocs();
+                k.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
+                two.install(|| k.forces_par(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz)).unwrap();
+                assert_eq!(allocs(), before, "{name} {law:?} n={n}: allocated after reserve");
+            }
+            // Beyond the reservation: one growth, then none; results as after a reserve.
+            let n = 2500;
+            let c = cloud(92, n, false, false);
+            let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let before = allocs();
+            k.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
+            assert!(allocs() > before, "{name}: the buffers should have grown");
+            let before = allocs();
+            k.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
+            assert_eq!(allocs(), before, "{name}: second call allocated");
+            let mut fresh = k.clone();
+            fresh.reserve(n);
+            assert_eq!(bits(&run(&fresh, &c, false)), bits(&(fx, fy, fz)), "{name}: clone");
+            // Below the split there is one block and no buffer: nothing to reserve.
+            let mut small = Coulomb::new(law, k.kernel());
+            let c = cloud(93, SYM_SPLIT_MIN - 1, false, false);
+            let m = c.x.len();
+            let (mut fx, mut fy, mut fz) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+            small.reserve(0);
+            let before = allocs();
+            small.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
+            assert_eq!(allocs(), before, "{name}: one block allocated");
         }
     }
 }

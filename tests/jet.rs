@@ -482,3 +482,32 @@ fn kelvin_voigt_jet_runs_with_every_noiseless_scheme() {
     let r = run::run(&air, &cfg(JetScheme::Legacy, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
     assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{:?}", r.last);
 }
+
+/// The random force is a velocity diffusion: with every other force off and no events, one
+/// bead's velocity after T has Var v_c = 2 D_v T per component whatever the step (the
+/// increments' variance is exactly h). Checked with legacy-jetspin at Δt = 1e-7 and 1e-8 s:
+/// 400 trajectories × 3 components give the variance to ±2·√(2/1200) ≈ ±8 % (95 %).
+#[test]
+fn noise_variance_does_not_depend_on_the_step() {
+    let mut sc = only(&[]);
+    sc.spec.forces.noise = Some(jetsde::jet::scene::NoiseTable { intensity_m2_s3: Some(1.0), jetspin_amplitude: None });
+    sc.spec.events.insertion = false;
+    sc.spec.events.collector = false;
+    let t_end = 1e-4;
+    for dt in [1e-7, 1e-8] {
+        let (mut s2, mut k) = (0.0, 0usize);
+        for i in 0..400 {
+            let mut c = cfg(JetScheme::Legacy, dt, t_end, 11);
+            c.trajectory = i;
+            let (m, x) = run::run_to_state(&sc, &c).unwrap();
+            assert_eq!(m.n(), 1);
+            for comp in 0..3 {
+                s2 += x[3 + comp] * x[3 + comp];
+                k += 1;
+            }
+        }
+        let var = s2 / k as f64;
+        let want = 2.0 * 1.0 * t_end;
+        assert!((var / want - 1.0).abs() < 0.08, "dt = {dt}: Var v = {var:e}, want {want:e}");
+    }
+}

@@ -11,6 +11,9 @@
 //!   whole cells (fast; fixed steps).
 //! - [`BrownianTree`]: an exact virtual Brownian tree; any interval on its dyadic lattice is
 //!   answered exactly, refining by the exact joint `(W, Z)` bridge and coarsening by Chen.
+//! - [`BridgedTree`]: a tree plus a store of revealed points between its lattice nodes, so
+//!   that *any* interval is answered exactly (adaptive steps, and retries of rejected steps on
+//!   the same path; methods.md §2.4).
 //!
 //! Noise is keyed per component by a permanent id ([`crate::sde::Sde::noise_key`]) and per
 //! trajectory by its global index ([`rng::trajectory_key`]).
@@ -18,9 +21,11 @@
 pub mod bridge;
 pub mod grid;
 pub mod rng;
+pub mod store;
 pub mod tree;
 
 pub use grid::GridPath;
+pub use store::BridgedTree;
 pub use tree::{BrownianTree, TreeSpec};
 
 use crate::error::Result;
@@ -37,6 +42,13 @@ pub trait BrownianPath: Send {
 
     /// Replace the component keys (when the model's dimension changes between steps).
     fn set_keys(&mut self, keys: &[u64]);
+
+    /// The solve loop has accepted every step up to `t`: until a new solve starts (by asking
+    /// about a time before `t`) no query will start before `t`, so a path that remembers
+    /// revealed points ([`BridgedTree`]) may forget the earlier ones. Rejected steps do not
+    /// call this, so everything a rejected attempt revealed stays available to its retry.
+    /// Paths that remember nothing ignore it (the default).
+    fn advance(&mut self, _t: f64) {}
 }
 
 /// Chen's relation: append interval 2 (length `len2`) to the accumulated interval 1.

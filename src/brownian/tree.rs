@@ -81,7 +81,8 @@ impl TreeSpec {
         (self.t1 - self.t0) / self.roots as f64
     }
 
-    fn cells(&self) -> u64 {
+    /// Number of leaf cells, `roots·2^depth`: the lattice has `cells() + 1` points.
+    pub(crate) fn cells(&self) -> u64 {
         self.roots << self.depth
     }
 }
@@ -157,6 +158,14 @@ impl BrownianTree {
     /// The geometry.
     pub fn spec(&self) -> &TreeSpec {
         &self.spec
+    }
+
+    /// `(ΔW, H)` of leaf cell `k` (`0 ≤ k < roots·2^depth`) of component `c`, exactly as the
+    /// tree stores it (no round trip through `ΔZ`). [`super::BridgedTree`] splits leaf cells
+    /// with the general-fraction bridge from these values.
+    pub(crate) fn leaf(&mut self, c: usize, k: u64) -> (f64, f64) {
+        let l = self.spec.depth;
+        self.node(c, k >> l, l, k & ((1u64 << l) - 1))
     }
 
     /// `(ΔW, H)` of node `(root, depth, index)` of component `c`.

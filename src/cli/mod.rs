@@ -1,5 +1,6 @@
 //! The `jetsde` command line.
 
+mod dt;
 mod import;
 
 mod stability;
@@ -48,8 +49,24 @@ enum Command {
     Convergence(ConvArgs),
     /// Work–precision: error (with CI) against run time per path and drift evaluations.
     ///
-    /// Writes DIR/work_precision.csv, DIR/work_precision.svg and DIR/meta.json.
+    /// Writes DIR/work_precision.csv, DIR/work_precision.svg and DIR/meta.json. With
+    /// --adaptive also the adaptive runs at each of --tols, on the same paths (they bridge
+    /// inside the fixed runs' Brownian tree): DIR/work_precision_adaptive.csv,
+    /// DIR/calibration.csv (error against tol), and fixed and adaptive on one figure against
+    /// run time (DIR/work_precision.svg) and against drift evaluations
+    /// (DIR/work_precision_evals.svg).
+    /// Example: jetsde work-precision --problem double-well --schemes sra1,em --adaptive --tols 1e-2,1e-3,1e-4 --out out/wp
     WorkPrecision(WpArgs),
+    /// Time-step selection: the largest fixed step whose error meets --tol with 95 %
+    /// confidence (CI upper end ≤ tol; a ladder of h, then refined), the adaptive tolerance
+    /// that gives the same error, and the drift evaluations of each.
+    ///
+    /// Writes DIR/dt.csv (scheme,h_recommended,steps,error,ci_low,ci_high,target,adaptive_tol,
+    /// adaptive_error,adaptive_ci_high,drift_evals_fixed,drift_evals_adaptive,...),
+    /// DIR/dt_levels.csv, DIR/dt_adaptive.csv, DIR/dt.svg (error against h, the chosen point
+    /// marked) and DIR/meta.json.
+    /// Example: jetsde dt --problem ou --scheme em --tol 1e-2 --out out/dt
+    Dt(dt::DtArgs),
     /// Run one jet trajectory of a scene (see experiments/scenes/).
     ///
     /// Writes DIR/timeseries.csv (flushed as the run goes), DIR/result.json (first hit, final
@@ -61,7 +78,8 @@ enum Command {
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
-        /// Scheme: legacy-jetspin, heun, em, milstein, platen15, sra1, sra3, heun-weak2.
+        /// Scheme: legacy-jetspin, heun, imex[:θ], imex-faer[:θ], baoab-j, em, milstein,
+        /// platen15, sra1, sra3, heun-weak2.
         #[arg(long)]
         scheme: Option<String>,
         /// Time step in seconds (default: the scene's run.dt_s).
@@ -230,6 +248,15 @@ struct WpArgs {
     /// Timed repetitions (median and IQR are reported).
     #[arg(long, default_value_t = 5)]
     repeats: usize,
+    /// Also run adaptively (PI control) at each of --tols, on the same paths.
+    #[arg(long)]
+    adaptive: bool,
+    /// Comma-separated adaptive tolerances (atol = rtol = tol).
+    #[arg(long, value_delimiter = ',', requires = "adaptive", default_value = "1e-1,1e-2,1e-3,1e-4")]
+    tols: Vec<f64>,
+    /// Error estimator of the adaptive runs: auto, embedded, doubling.
+    #[arg(long, default_value = "auto", requires = "adaptive")]
+    estimator: String,
 }
 
 /// Entry point of the binary.
@@ -254,6 +281,7 @@ pub fn main() -> std::process::ExitCode {
         }
         Some(Command::Convergence(a)) => convergence(&a).map(|_| ()),
         Some(Command::WorkPrecision(a)) => work_precision(&a),
+        Some(Command::Dt(a)) => dt::run(&a),
         Some(Command::Stability(a)) => stability::run(&a),
         Some(Command::Run { scene, scheme, dt, until, seed, print_every, out }) => {
             run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &out)
@@ -429,6 +457,9 @@ fn print_fits(problem: &str, fits: &[study::OrderFit]) {
 fn work_precision(a: &WpArgs) -> Result<()> {
     let start = Instant::now();
     let s = setup(&a.common)?;
+    if a.adaptive {
+        return dt::adaptive_work_precision(&a.common, &a.tols, &a.estimator, a.timing_paths, a.repeats);
+    }
     let info = s.problem.info();
     let out = &a.common.out;
     if a.repeats == 0 || a.timing_paths == 0 {
@@ -576,7 +607,7 @@ fn run_scene(
         run::Stop::FirstHit { max_time } => max_time,
         run::Stop::Time(t) => t,
     };
-    let pb = Progress::bar((end / print_every).round() as u64, format!("{} ({})", sc.spec.name, cfg.scheme.name()));
+    let pb = Progress::bar((end / print_every).round() as u64, format!("{} ({})", sc.spec.name, cfg.scheme));
     let res = run::run(&sc, &cfg, Some(out), &|_t| pb.inc(1));
     pb.finish();
     let res = res?;
@@ -585,7 +616,7 @@ fn run_scene(
         "scene": scene.display().to_string(),
         "scene_name": sc.spec.name,
         "conventions": sc.conventions,
-        "scheme": cfg.scheme.name(),
+        "scheme": cfg.scheme.to_string(),
         "dt": cfg.dt,
         "seed": cfg.seed,
         "nozzle_phase_rad": res.phase,
@@ -682,7 +713,7 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         "command": "ensemble",
         "scene": scene.display().to_string(),
         "conventions": sc.conventions,
-        "scheme": cfg.scheme.name(),
+        "scheme": cfg.scheme.to_string(),
         "dt": cfg.dt,
         "seed": cfg.seed,
         "until": until,
@@ -693,7 +724,7 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     let hits = &res.hits;
     let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
     let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));
-    println!("{} ({} trajectories, {} hit the collector, {}, dt = {:e} s):", sc.spec.name, trajectories, hits.len(), cfg.scheme.name(), cfg.dt);
+    println!("{} ({} trajectories, {} hit the collector, {}, dt = {:e} s):", sc.spec.name, trajectories, hits.len(), cfg.scheme, cfg.dt);
     println!("  t_first = {:.4e} ± {:.1e} s   v_jet = {:.2} ± {:.2} m/s   lambda = {:.1} ± {:.1} cm   Lambda = {:.2} ± {:.2}",
         t.mean, t.sd, v.mean, v.sd, 100.0 * l.mean, 100.0 * l.sd, q.mean, q.sd);
     if let Some(late) = &res.late {

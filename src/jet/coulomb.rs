@@ -27,8 +27,8 @@
 //! `q_i = 0` in the charge slice it hands to the kernel. It does not need to compact the arrays.
 //!
 //! # Implementations ([`Kernel`])
-//! The sum for each `i` is one "row" that returns `(Σ_j w_ij dx_ij, …)`. Each kernel is a
-//! different row:
+//! **Full rows.** The sum for each `i` is one "row" that returns `(Σ_j w_ij dx_ij, …)` over all
+//! `j ≠ i`, so every ordered pair is evaluated: n(n−1) weights. Each kernel is a different row:
 //! * `Scalar`: the plain double loop, written as the formula reads. It is the test oracle.
 //! * `Lanes`: the same sum split over 8 independent accumulator lanes (`[f64; 8]`), which
 //!   the compiler auto-vectorises on any target (written stage by stage over `[f64; 8]`
@@ -50,52 +50,106 @@
 //!     balance may differ (not measured).
 //!   - neither: falls back to `Lanes`. It also falls back on non-x86_64 targets.
 //!
-//! The kernels differ only in summation order and in how `1/R` is rounded, never in which
-//! pairs they include.
+//! **Each pair once** (Newton's third law). Both laws give `F_ij = −F_ji`: `D_ij` depends only
+//! on the pair (`a_{min(i,j)}` names the same bead from either side). The symmetric kernels
+//! therefore walk the triangle `j > i`: for each charged `i` and `j = i+1 .. n` in vector
+//! chunks they form `t_ij = q_i q_j (r_i − r_j)/(R_ij D_ij²)` once (one sqrt and one division
+//! per pair, the numerator `q_i q_j` in the division), add it to `f_i` in registers and
+//! subtract it from the stored, contiguous `f_j[j..j+L]` (vector load, FMA, store). After the
+//! row, `f_i += Σ_lanes`. In row i every pair's upstream member is i, so the softened law
+//! needs the single radius `a_i` per row. n(n−1)/2 weights:
+//! * `SymmetricLanes`: 8 lanes, auto-vectorised, portable (as `Lanes`).
+//! * `Symmetric`: explicit intrinsics by run-time [`SimdPath`], as `Simd`: AVX-512F
+//!   (`rsqrt14`/`rcp14` + two Newton steps each, masked tails; the same weights as `Simd`'s
+//!   AVX-512 path times `q_i`) or AVX2+FMA (sqrt + div; unmasked loads and stores for full
+//!   vectors, `vmaskmovpd` for the tail). Without either, `SymmetricLanes`.
+//!
+//! The kernels differ only in summation order and in how the weights are rounded, never in
+//! which pairs they include. The jet uses [`Kernel::best`] = `Symmetric`.
 //!
 //! # Cost
-//! ns per ordered pair `(i, j)`, i.e. time / (n(n−1)), one thread, `benches/coulomb.rs`. These
-//! were measured on the host at hand: AMD EPYC family 23 model 1 (**Zen 1**, AVX2+FMA, **no
-//! AVX-512**), 2 vCPU, shared. So the AVX2 path is what [`Kernel::Simd`] runs there.
+//! ns per **ordered** pair `(i, j)`, i.e. time / (n(n−1)), for every kernel (the symmetric
+//! ones evaluate n(n−1)/2 pairs, so their time per evaluated pair is twice the figure). One
+//! thread. Host: AMD EPYC family 23 model 1 (**Zen 1**, AVX2+FMA, **no AVX-512**), 2 vCPU,
+//! shared; so `Simd` and `Symmetric` run their AVX2 paths there. The table is per-thread CPU
+//! time (the minimum over repeated single calls, kernels interleaved, three runs within 1 %),
+//! which the other tenants' load (3.0–3.2 during the runs) does not inflate; criterion's
+//! wall-clock medians of `benches/coulomb.rs` on that loaded machine (`benches/README.md`) give
+//! the same ratios.
 //!
-//! | kernel | inverse-square n=150 | n=500 | n=2000 | n=5000 | softened n=2000 |
-//! |---|---:|---:|---:|---:|---:|
-//! | Scalar | 4.95 | 4.88 | 4.86 | 4.86 | 5.77 |
-//! | Lanes (generic x86-64, SSE2) | 4.05 | 3.82 | 3.75 | 3.75 | 3.41 |
-//! | Simd, AVX2+FMA path | 2.32 | 2.17 | 2.15 | 2.14 | 2.15 |
-//! | Simd, AVX2, `forces_par` on 2 threads | 1.25 | 1.11 | 1.08 | 1.08 | 1.08 |
-//! | Simd, AVX-512 path | not measured: no AVX-512 on this host | | | | |
+//! | kernel | 1/R², n=150 | 500 | 2000 | 5000 | softened, n=150 | 500 | 2000 | 5000 |
+//! |---|---:|---:|---:|---:|---:|---:|---:|---:|
+//! | Scalar | 5.09 | 5.05 | 5.06 | 5.06 | 5.80 | 5.74 | 5.75 | 5.76 |
+//! | Lanes (generic x86-64, SSE2) | 3.98 | 3.74 | 3.74 | 3.73 | 3.68 | 3.44 | 3.39 | 3.38 |
+//! | Simd, AVX2+FMA path | 2.29 | 2.12 | 2.12 | 2.13 | 2.39 | 2.18 | 2.14 | 2.13 |
+//! | SymmetricLanes (SSE2) | 2.61 | 2.30 | 2.23 | 2.21 | 2.99 | 2.64 | 2.56 | 2.54 |
+//! | **Symmetric, AVX2+FMA path** | **1.74** | **1.57** | **1.51** | **1.49** | **1.94** | **1.80** | **1.78** | **1.77** |
+//! | Simd / Symmetric, AVX-512 paths | not measured: no AVX-512 on this host | | | | | | | |
 //!
-//! One Simd force evaluation at n = 2000 takes 8.6 ms there. For the AVX-512 path,
-//! `../shared/deps.md` §4 gives 0.65 ns/pair on a Zen 4 host for a prototype of the same
-//! algorithm (rsqrt14 + 2 Newton steps, masked). That is a figure for that prototype, not a
-//! measurement of this code.
+//! So the symmetric AVX2 kernel takes 0.70–0.76 of the full-row time for 1/R² and 0.81–0.83
+//! for the softened law (2 × 1.49 … 2 × 1.94 = 3.0 to 3.9 ns per evaluated pair), not the ideal
+//! 0.5: on Zen 1 the loop is bound by the shared divider (sqrt + div: 8.5 ns per 4 pairs
+//! alone), and the extra FMAs and stores of the `f_j` update (11 multiply/FMA per vector
+//! against 7) do not overlap with it; the softened law has one more multiply. Below n = 150
+//! it is not slower either: 0.91 at n = 40, 0.81 at n = 100 (n ≤ 20 is below the timer's
+//! resolution). One force evaluation at n = 2000 takes 6.0 ms (Simd: 8.5 ms). For the AVX-512
+//! paths, `../shared/deps.md` §4 gives 0.65 ns/pair on a Zen 4 host for a prototype of the
+//! full-row algorithm (rsqrt14 + 2 Newton steps, masked); that is a figure for that prototype,
+//! not a measurement of this code.
 //!
 //! # Accuracy
 //! All kernels agree with `Scalar` to well under 1e-12 relative, per component, relative to
-//! `|F_i|` (`tests/coulomb.rs`). The largest difference seen is 1.2e-14 (Lanes and AVX2,
-//! random configurations up to n = 1000, both laws). It comes from reordering sums whose terms
-//! partly cancel. The AVX2 weights differ from `Scalar`'s by an ulp or two (fused `R²`,
-//! `r²·R` for `R·R·R`). The AVX-512 reciprocals after two Newton steps are within a few ulp
-//! (error ≈ 2⁻⁵⁴ before rounding). The same tests cover that path on an AVX-512 machine.
-//! **They have not run on one yet.**
+//! `|F_i|` (`tests/coulomb.rs`). The largest difference seen on random configurations (both
+//! charge signs, up to n = 2999, both laws) is 1.2e-14 for the full-row kernels and 3.2e-14 for
+//! the symmetric ones; on jet-like chains (nozzle point, pending bead with a ramped charge,
+//! nearly collinear close neighbours, a frozen tail; n = 2 … 2999) 1.3e-13 for either family,
+//! because the forces there are sums of terms that cancel to 1 part in 50–500. The differences
+//! come from reordering those sums. The AVX2 weights differ from `Scalar`'s by an ulp or two
+//! (fused `R²`, `r²·R` for `R·R·R`, `q_i q_j / den` for `q_i (q_j / den)`). The AVX-512
+//! reciprocals after two Newton steps are within a few ulp (error ≈ 2⁻⁵⁴ before rounding). The
+//! same tests cover the AVX-512 paths on an AVX-512 machine. **They have not run on one yet.**
 //!
 //! # Threads
-//! [`Coulomb::forces_par`] splits the rows `i` into contiguous chunks (≥ 16 rows, about 4 per
-//! thread) over the current rayon pool. Each row is computed by the same function as in
-//! [`Coulomb::forces`], so the result is bit-identical to the serial one for the same kernel,
+//! **Full rows**: [`Coulomb::forces_par`] splits the rows `i` into contiguous chunks (≥ 16 rows,
+//! about 4 per thread) over the current rayon pool. Each row is computed by the same function as
+//! in [`Coulomb::forces`], so the result is bit-identical to the serial one for the same kernel,
 //! whatever the thread count (tested). Two threads on the two free cores of the host above
 //! (AVX2 path, quiet machine, load ≈ 1): the speed-up is 0.85× at n = 30 (rayon's fork/join
 //! costs more than the 3 µs of work), 1.4× at n = 60, 1.5× at 100, 1.85× at 150, 1.95× at 300
-//! and 1.99× for n ≥ 2000. So it pays from n ≈ 50. A faster kernel (AVX-512) does less work
-//! per row, so its crossover is at a larger n (not measured).
+//! and 1.99× for n ≥ 2000. So it pays from n ≈ 50.
 //! While another session keeps a core busy, Linux autogroup scheduling gives this process
 //! about one core, and the parallel form gains nothing (measured 1.00×).
 //!
+//! **Symmetric**: rows near the top have more pairs, and each `j` is written by every row above
+//! it, so rows cannot simply be shared out. From [`SYM_SPLIT_MIN`] beads on, the triangle is
+//! cut into `SYM_BLOCKS` = 2 row blocks of about equal work (`sym_bounds`: row i costs
+//! `n − 1 − i` pairs plus a fixed overhead, so the first block has ≈ 29 % of the rows; measured
+//! CPU times of the two blocks within 1 % for n ≥ 150). Block 0 accumulates into the outputs,
+//! block 1 into its own buffer (beads `s_1..n`, the only ones it touches), and the buffer is
+//! then added into the outputs. The blocks are a function of n alone and every value sees the
+//! same operations in the same order, so the result is bit-identical for `forces` and
+//! `forces_par`, for any thread count and any scheduling (tested). `forces_par` runs the blocks
+//! through `rayon::join`; below `SYM_SPLIT_MIN` it is the serial call. On two free cores
+//! (best of back-to-back calls, in the windows of a few seconds when the host's other tenants
+//! left both cores idle): 1.2× at n = 100, 1.3× at 150, 1.7× at 200, 1.8× at 300, 1.9× from 500
+//! (full rows in the same windows: 1.3×, 1.45×, 1.7×, 1.9×, 1.9×). Its fork/join (≈ 6–10 µs)
+//! weighs more against its smaller work, but in absolute time it stays ahead (n = 150: 30 µs
+//! against 35 µs for full rows on two threads, 39 µs serial). Hence `SYM_SPLIT_MIN` = 150, the
+//! jet's threshold for `forces_par` too. Four blocks instead of two measured the same. While
+//! another tenant keeps a core busy the second thread only adds its wake-up: median 0.8× at
+//! n = 150, 1.0× from n ≈ 500.
+//!
 //! # Allocation
-//! The kernel has no scratch state. Everything lives in registers and on the stack.
-//! [`Coulomb::forces`] does not allocate (tested). [`Coulomb::forces_par`] allocates nothing
-//! itself; rayon's scheduling may.
+//! The full-row kernels have no scratch state: everything lives in registers and on the
+//! stack. The symmetric kernels keep the block buffer (`3 n` values) in the [`Coulomb`],
+//! behind a lock (uncontended unless one `Coulomb` is shared by concurrent callers, who then
+//! take turns). [`Coulomb::reserve`] sizes it for up to n beads; the jet calls it whenever its
+//! bead set is rebuilt, so its drift does not allocate. A call with more beads than reserved
+//! grows the buffer once. Below `SYM_SPLIT_MIN` beads no buffer is used. With the buffer in
+//! place neither [`Coulomb::forces`] nor (on the calling thread) [`Coulomb::forces_par`]
+//! allocates (tested); rayon's scheduling may, on its own threads.
+
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -114,25 +168,54 @@ const INV: u8 = 0;
 const SOFT_SLICE: u8 = 1;
 const SOFT_CONST: u8 = 2;
 
+/// Row blocks of the symmetric kernels from [`SYM_SPLIT_MIN`] beads on (module docs,
+/// "Threads"). A constant, not the thread count, so that the result does not depend on it.
+const SYM_BLOCKS: usize = 2;
+
+/// From this many beads on the symmetric kernels split the triangle into `SYM_BLOCKS` (2) blocks
+/// (concurrent in [`Coulomb::forces_par`]); below it they use one block and no buffer.
+pub const SYM_SPLIT_MIN: usize = 150;
+
+/// Buffer values per bead: three components for each block after the first.
+const SYM_BUF_PER_BEAD: usize = 3 * (SYM_BLOCKS - 1);
+
+/// Cost of one row beyond its pairs, in pair evaluations (horizontal sums, the part-empty tail
+/// vector, loop set-up), for balancing the blocks.
+const SYM_ROW_COST: f64 = 10.0;
+
 /// Which Coulomb law (model.md §5 row 6): the scene's convention type, re-exported.
 pub use super::params::CoulombLaw;
 
-/// Which implementation of the row sum.
+/// Which implementation of the sum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Kernel {
-    /// Plain double loop; the oracle.
+    /// Plain double loop over full rows; the oracle.
     Scalar,
-    /// 8 accumulator lanes, auto-vectorised, portable.
+    /// Full rows, 8 accumulator lanes, auto-vectorised, portable.
     Lanes,
-    /// Explicit SIMD chosen at run time (AVX-512F, else AVX2+FMA, else `Lanes`).
+    /// Full rows, explicit SIMD chosen at run time (AVX-512F, else AVX2+FMA, else `Lanes`).
     Simd,
+    /// Each unordered pair once (Newton's third law), 8 lanes, auto-vectorised, portable.
+    SymmetricLanes,
+    /// Each unordered pair once, explicit SIMD chosen at run time (AVX-512F, else AVX2+FMA,
+    /// else `SymmetricLanes`).
+    Symmetric,
 }
 
 impl Kernel {
-    /// The fastest kernel this CPU runs: `Simd` if AVX-512F or AVX2+FMA is present, else `Lanes`.
+    /// The fastest kernel, which the jet uses: `Symmetric` (it resolves to this CPU's best SIMD
+    /// path, or to `SymmetricLanes` without one). On the AVX2 host it is faster than `Simd` at
+    /// every n measured (0.70–0.83 of its time from n = 100 on), and `SymmetricLanes` takes
+    /// 0.6–0.75 of `Lanes`' time (module docs, "Cost"). Not measured on AVX-512.
     pub fn best() -> Kernel {
-        if SimdPath::detect().is_some() { Kernel::Simd } else { Kernel::Lanes }
+        Kernel::Symmetric
+    }
+
+    /// Whether the kernel evaluates each unordered pair once (and so needs the block buffers
+    /// of [`Coulomb::reserve`] from [`SYM_SPLIT_MIN`] beads on).
+    pub fn is_symmetric(self) -> bool {
+        matches!(self, Kernel::SymmetricLanes | Kernel::Symmetric)
     }
 }
 
@@ -177,13 +260,17 @@ impl SimdPath {
     }
 }
 
-/// The row function actually used, after run-time resolution of [`Kernel::Simd`].
+/// The implementation actually used, after run-time resolution of [`Kernel::Simd`] and
+/// [`Kernel::Symmetric`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Path {
     Scalar,
     Lanes,
     /// Only constructed after `SimdPath::supported()` returned true.
     Simd(SimdPath),
+    SymLanes,
+    /// Only constructed after `SimdPath::supported()` returned true.
+    SymSimd(SimdPath),
 }
 
 /// Borrowed bead state, lengths already checked.
@@ -197,33 +284,84 @@ struct Beads<'a> {
     a: &'a [f64],
 }
 
-/// The Coulomb force kernel: a law and an implementation. Cheap to copy; owns no buffers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The Coulomb force kernel: a law, an implementation and, for the symmetric kernels, the
+/// per-block force buffers (module docs, "Threads"). Cloning gives empty buffers.
 pub struct Coulomb {
     law: CoulombLaw,
     kernel: Kernel,
     path: Path,
+    /// Blocks `1..SYM_BLOCKS` of the symmetric kernels: `3 (SYM_BLOCKS − 1) n` values, grown
+    /// (never shrunk) by [`Coulomb::reserve`] or, failing that, by the first call at a larger n.
+    /// The lock is uncontended unless one `Coulomb` is shared by concurrent callers, which
+    /// then take turns.
+    blocks: Mutex<Vec<f64>>,
 }
 
+impl Clone for Coulomb {
+    fn clone(&self) -> Self {
+        Coulomb { law: self.law, kernel: self.kernel, path: self.path, blocks: Mutex::new(Vec::new()) }
+    }
+}
+
+impl std::fmt::Debug for Coulomb {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The buffers are scratch: not part of the value.
+        f.debug_struct("Coulomb").field("law", &self.law).field("kernel", &self.kernel).field("path", &self.path).finish()
+    }
+}
+
+impl PartialEq for Coulomb {
+    fn eq(&self, o: &Self) -> bool {
+        (self.law, self.kernel, self.path) == (o.law, o.kernel, o.path)
+    }
+}
+
+impl Eq for Coulomb {}
+
 impl Coulomb {
-    /// Kernel for `law` using `kernel`. `Kernel::Simd` is resolved here, once, to the best
-    /// [`SimdPath`] of this CPU, or to `Lanes` if there is none.
+    /// Kernel for `law` using `kernel`. `Kernel::Simd` and `Kernel::Symmetric` are resolved
+    /// here, once, to the best [`SimdPath`] of this CPU, or to their portable lanes form if
+    /// there is none. Allocates nothing; see [`Coulomb::reserve`].
     pub fn new(law: CoulombLaw, kernel: Kernel) -> Self {
         let path = match kernel {
             Kernel::Scalar => Path::Scalar,
             Kernel::Lanes => Path::Lanes,
             Kernel::Simd => SimdPath::detect().map_or(Path::Lanes, Path::Simd),
+            Kernel::SymmetricLanes => Path::SymLanes,
+            Kernel::Symmetric => SimdPath::detect().map_or(Path::SymLanes, Path::SymSimd),
         };
-        Coulomb { law, kernel, path }
+        Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()) }
     }
 
     /// `Kernel::Simd` pinned to a given instruction set, e.g. to test or time the AVX2 path on
     /// an AVX-512 machine. Fails with [`Error::Invalid`] if this CPU cannot run it.
     pub fn with_simd_path(law: CoulombLaw, simd: SimdPath) -> Result<Self> {
+        Self::pinned(law, Kernel::Simd, Path::Simd(simd), simd)
+    }
+
+    /// `Kernel::Symmetric` pinned to a given instruction set (as [`Coulomb::with_simd_path`]).
+    pub fn symmetric_with_simd_path(law: CoulombLaw, simd: SimdPath) -> Result<Self> {
+        Self::pinned(law, Kernel::Symmetric, Path::SymSimd(simd), simd)
+    }
+
+    fn pinned(law: CoulombLaw, kernel: Kernel, path: Path, simd: SimdPath) -> Result<Self> {
         if !simd.supported() {
             return Err(Error::invalid("coulomb simd path", simd.name(), "not supported by this CPU"));
         }
-        Ok(Coulomb { law, kernel: Kernel::Simd, path: Path::Simd(simd) })
+        Ok(Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()) })
+    }
+
+    /// Size the block buffers of the symmetric kernels for up to `n` beads, so that later calls
+    /// with at most `n` beads allocate nothing. A no-op for the full-row kernels and below
+    /// [`SYM_SPLIT_MIN`] beads (one block, no buffer); never shrinks.
+    pub fn reserve(&mut self, n: usize) {
+        if self.kernel.is_symmetric() && n >= SYM_SPLIT_MIN {
+            let v = self.blocks.get_mut().unwrap_or_else(|p| p.into_inner());
+            let need = SYM_BUF_PER_BEAD * n;
+            if v.len() < need {
+                v.resize(need, 0.0);
+            }
+        }
     }
 
     /// The law.
@@ -240,7 +378,7 @@ impl Coulomb {
     /// of `Simd`.
     pub fn simd_path(&self) -> Option<SimdPath> {
         match self.path {
-            Path::Simd(p) => Some(p),
+            Path::Simd(p) | Path::SymSimd(p) => Some(p),
             _ => None,
         }
     }
@@ -251,7 +389,9 @@ impl Coulomb {
     /// [`CoulombLaw::Softened`] (each `a_i ≥ 0`) and is ignored (may be empty) for
     /// `InverseSquare`. A length mismatch or a negative radius is an [`Error::Invalid`], and the
     /// outputs are then left untouched. NaN in any input is not an error: it propagates to the
-    /// forces it touches, in every kernel. Serial, allocation-free.
+    /// forces it touches, in every kernel. Serial. Allocation-free, except that a symmetric
+    /// kernel grows its block buffers on the first call with `n ≥ SYM_SPLIT_MIN` beads beyond
+    /// what [`Coulomb::reserve`] provided.
     #[allow(clippy::too_many_arguments)]
     pub fn forces(
         &self,
@@ -265,12 +405,18 @@ impl Coulomb {
         fz: &mut [f64],
     ) -> Result<()> {
         let b = self.check(x, y, z, q, a, fx, fy, fz)?;
-        self.rows(b, 0, fx, fy, fz);
+        if self.kernel.is_symmetric() {
+            self.symmetric(b, false, fx, fy, fz);
+        } else {
+            self.rows(b, 0, fx, fy, fz);
+        }
         Ok(())
     }
 
-    /// [`Coulomb::forces`] with the rows `i` split over the current rayon pool. Bit-identical to
-    /// the serial result of the same kernel. Pays from n ≈ 50 on two free cores (module docs).
+    /// [`Coulomb::forces`] over the current rayon pool, bit-identical to the serial result of
+    /// the same kernel whatever the thread count. Full-row kernels split the rows `i` (pays from
+    /// n ≈ 50 on two free cores); symmetric kernels run their fixed blocks concurrently (from
+    /// [`SYM_SPLIT_MIN`] beads; below that this is the serial call). Module docs, "Threads".
     #[allow(clippy::too_many_arguments)]
     pub fn forces_par(
         &self,
@@ -288,6 +434,10 @@ impl Coulomb {
         if n == 0 {
             return Ok(());
         }
+        if self.kernel.is_symmetric() {
+            self.symmetric(b, true, fx, fy, fz);
+            return Ok(());
+        }
         // Every row costs the same (a full sum over j), so a few chunks per thread balance the
         // load; the floor keeps the per-chunk overhead small against ≥ 16 n pair evaluations.
         let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(16);
@@ -297,6 +447,102 @@ impl Coulomb {
             .enumerate()
             .for_each(|(c, ((fx, fy), fz))| self.rows(b, c * chunk, fx, fy, fz));
         Ok(())
+    }
+
+    /// The symmetric kernels: the triangle `i < j` in [`sym_blocks`]`(n)` row blocks, block 0
+    /// into the outputs and block `k ≥ 1` into its own buffer (which covers `j ≥ s_k`, the only
+    /// beads it touches), then the buffers added into the outputs in the order k = 1, 2, …
+    /// Every value therefore sees the same operations in the same order whether the blocks
+    /// run serially or concurrently (`par`), and on however many threads.
+    fn symmetric(&self, b: Beads<'_>, par: bool, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
+        let n = b.x.len();
+        let nb = sym_blocks(n);
+        if nb == 1 {
+            self.sym_block(b, 0, n, [fx, fy, fz]);
+        } else {
+            let s = sym_bounds(n);
+            let mut guard = self.blocks.lock().unwrap_or_else(|p| p.into_inner());
+            let need = SYM_BUF_PER_BEAD * n;
+            if guard.len() < need {
+                guard.resize(need, 0.0); // only if `reserve` did not cover n
+            }
+            let mut rest: &mut [f64] = &mut guard[..need];
+            let mut out = Some([fx, fy, fz]);
+            let mut blocks: [Block<'_>; SYM_BLOCKS] = std::array::from_fn(|k| {
+                let f = match k {
+                    0 => out.take().expect("block 0 takes the outputs once"),
+                    _ => std::array::from_fn(|_| {
+                        let (h, t) = std::mem::take(&mut rest).split_at_mut(n - s[k]);
+                        rest = t;
+                        h
+                    }),
+                };
+                Block { lo: s[k], hi: s[k + 1], f }
+            });
+            if par {
+                self.sym_blocks_par(b, &mut blocks);
+            } else {
+                for blk in &mut blocks {
+                    self.sym_block_in(b, blk);
+                }
+            }
+            let [b0, tail @ ..] = &mut blocks;
+            for blk in tail {
+                for (o, g) in b0.f.iter_mut().zip(&blk.f) {
+                    for (o, g) in o[blk.lo..].iter_mut().zip(g.iter()) {
+                        *o += g;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Blocks split in halves over `rayon::join`: no allocation, any thread count.
+    fn sym_blocks_par(&self, b: Beads<'_>, blocks: &mut [Block<'_>]) {
+        match blocks {
+            [] => {}
+            [blk] => self.sym_block_in(b, blk),
+            _ => {
+                let (l, r) = blocks.split_at_mut(blocks.len() / 2);
+                rayon::join(|| self.sym_blocks_par(b, l), || self.sym_blocks_par(b, r));
+            }
+        }
+    }
+
+    fn sym_block_in(&self, b: Beads<'_>, blk: &mut Block<'_>) {
+        let [fx, fy, fz] = &mut blk.f;
+        self.sym_block(b, blk.lo, blk.hi, [fx, fy, fz]);
+    }
+
+    /// Rows `lo..hi` of the triangle into `f` (three slices covering beads `lo..n`), which this
+    /// zeroes first. On return `f[c][j − lo]` holds, for bead j, the sum over this block's pairs
+    /// that contain j. Beads with `q = 0` end as exact zeros (module docs, frozen beads).
+    fn sym_block(&self, b: Beads<'_>, lo: usize, hi: usize, f: [&mut [f64]; 3]) {
+        let [fx, fy, fz] = f;
+        for v in [&mut *fx, &mut *fy, &mut *fz] {
+            v.fill(0.0);
+        }
+        match (self.path, self.law) {
+            (Path::SymLanes, CoulombLaw::InverseSquare) => sym_rows_lanes::<INV>(b, lo, hi, fx, fy, fz),
+            (Path::SymLanes, CoulombLaw::Softened) => sym_rows_lanes::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Path::SymSimd(p)` is only constructed after `p.supported()` returned true
+            // on this CPU. Slice lengths were checked against n in `check`; `f` covers `lo..n`
+            // and `lo ≤ hi ≤ n` (`sym_bounds`), as `sym_rows` requires.
+            (Path::SymSimd(p), law) => unsafe { x86::sym_rows(p, law, b, lo, hi, fx, fy, fz) },
+            #[cfg(not(target_arch = "x86_64"))]
+            (Path::SymSimd(_), CoulombLaw::InverseSquare) => sym_rows_lanes::<INV>(b, lo, hi, fx, fy, fz),
+            #[cfg(not(target_arch = "x86_64"))]
+            (Path::SymSimd(_), CoulombLaw::Softened) => sym_rows_lanes::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
+            (Path::Scalar | Path::Lanes | Path::Simd(_), _) => unreachable!("full-row kernels do not use blocks"),
+        }
+        // An uncharged bead's entries hold ±0 sums of 0·(finite) terms, or NaN from a NaN
+        // partner; it feels nothing, as in the full-row kernels.
+        for (j, &qj) in b.q[lo..].iter().enumerate() {
+            if qj == 0.0 {
+                (fx[j], fy[j], fz[j]) = (0.0, 0.0, 0.0);
+            }
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -346,8 +592,40 @@ impl Coulomb {
             (Path::Simd(_), CoulombLaw::InverseSquare) => row_lanes_inv(b, i),
             #[cfg(not(target_arch = "x86_64"))]
             (Path::Simd(_), CoulombLaw::Softened) => row_lanes_soft(b, i),
+            (Path::SymLanes | Path::SymSimd(_), _) => unreachable!("symmetric kernels have no full rows"),
         }
     }
+}
+
+/// One row block of the symmetric kernels: rows `lo..hi`, forces of beads `lo..n` in `f`.
+struct Block<'a> {
+    lo: usize,
+    hi: usize,
+    f: [&'a mut [f64]; 3],
+}
+
+/// Number of row blocks for n beads: a function of n alone (module docs, "Threads").
+fn sym_blocks(n: usize) -> usize {
+    if n >= SYM_SPLIT_MIN { SYM_BLOCKS } else { 1 }
+}
+
+/// Block boundaries `0 = s_0 < s_1 < … < s_B = n` of about equal work. Row i costs
+/// `w_i = n − 1 − i + c` (its pairs plus [`SYM_ROW_COST`]), so the rows before s cost
+/// `W(s) = s (n − 1/2 + c) − s²/2`, and `W(s_k) = (k/B) W(n)` gives
+/// `s_k = m − √(m² − 2 (k/B) W(n))` with `m = n − 1/2 + c`. Top rows are longer, so the
+/// first block has the fewest rows (for two blocks `s_1 ≈ 0.29 n`).
+fn sym_bounds(n: usize) -> [usize; SYM_BLOCKS + 1] {
+    let (nf, c) = (n as f64, SYM_ROW_COST);
+    let m = nf - 0.5 + c;
+    let total = nf * m - 0.5 * nf * nf;
+    let mut s = [n; SYM_BLOCKS + 1];
+    s[0] = 0;
+    for k in 1..SYM_BLOCKS {
+        let w = total * k as f64 / SYM_BLOCKS as f64;
+        let sk = (m - (m * m - 2.0 * w).max(0.0).sqrt()).round() as usize;
+        s[k] = sk.clamp(s[k - 1], n);
+    }
+    s
 }
 
 /// Argument checks of [`Coulomb::check`] (lengths, radii). The message is only built on
@@ -536,6 +814,85 @@ fn row_lanes_soft(b: Beads<'_>, i: usize) -> [f64; 3] {
 }
 
 // ---------------------------------------------------------------------------------------------
+// SymmetricLanes: each unordered pair once, auto-vectorised
+// ---------------------------------------------------------------------------------------------
+
+/// `q_i q_j / (R D²)` for one pair of the triangle (`j > i`, so the upstream radius is `a_i`),
+/// or 0 for a skipped pair; branch-free like [`weight`].
+#[inline(always)]
+fn weight_pair<const M: u8>(r2: f64, qq: f64, ai: f64) -> f64 {
+    let w = if M == INV {
+        qq / (r2 * r2.sqrt())
+    } else {
+        let r = r2.sqrt();
+        let s = r + ai;
+        qq / (r * s * s)
+    };
+    if r2 < TINY_R2 { 0.0 } else { w }
+}
+
+/// Rows `lo..hi` of the triangle: for each charged `i`, the pairs `(i, j)`, `j ∈ (i, n)`, each
+/// evaluated once as `t = q_i q_j (r_i − r_j)/(R D²)`: `t` is summed in lanes for bead i and
+/// subtracted from the stored `f_j` (Newton's third law). `f*[k]` is bead `lo + k`.
+fn sym_rows_lanes<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
+    let n = b.x.len();
+    for i in lo..hi {
+        let qi = b.q[i];
+        // An uncharged bead's pairs are all zero: nothing to add anywhere.
+        if qi == 0.0 {
+            continue;
+        }
+        let (xi, yi, zi, ai) = (b.x[i], b.y[i], b.z[i], if M == INV { 0.0 } else { b.a[i] });
+        let k = i - lo;
+        let (x, y, z, q) = (&b.x[i + 1..n], &b.y[i + 1..n], &b.z[i + 1..n], &b.q[i + 1..n]);
+        let (gx, gy, gz) = (&mut fx[k + 1..], &mut fy[k + 1..], &mut fz[k + 1..]);
+        let mut acc = [[0.0; LANES]; 3];
+        let (xc, xr) = x.as_chunks::<LANES>();
+        let (yc, yr) = y.as_chunks::<LANES>();
+        let (zc, zr) = z.as_chunks::<LANES>();
+        let (qc, qr) = q.as_chunks::<LANES>();
+        let (gxc, gxr) = gx.as_chunks_mut::<LANES>();
+        let (gyc, gyr) = gy.as_chunks_mut::<LANES>();
+        let (gzc, gzr) = gz.as_chunks_mut::<LANES>();
+        let g = gxc.iter_mut().zip(gyc.iter_mut()).zip(gzc.iter_mut());
+        for ((((xs, ys), zs), qs), ((gx, gy), gz)) in xc.iter().zip(yc).zip(zc).zip(qc).zip(g) {
+            // Stage by stage over the lanes, as in `lanes_segment`, so the SLP vectoriser packs it.
+            let mut d = [[0.0; LANES]; 3];
+            let mut w = [0.0; LANES];
+            for l in 0..LANES {
+                d[0][l] = xi - xs[l];
+                d[1][l] = yi - ys[l];
+                d[2][l] = zi - zs[l];
+            }
+            for l in 0..LANES {
+                let r2 = d[0][l] * d[0][l] + d[1][l] * d[1][l] + d[2][l] * d[2][l];
+                w[l] = weight_pair::<M>(r2, qi * qs[l], ai);
+            }
+            for (c, g) in [gx, gy, gz].into_iter().enumerate() {
+                for l in 0..LANES {
+                    let t = w[l] * d[c][l];
+                    acc[c][l] += t;
+                    g[l] -= t;
+                }
+            }
+        }
+        for l in 0..xr.len() {
+            let (dx, dy, dz) = (xi - xr[l], yi - yr[l], zi - zr[l]);
+            let w = weight_pair::<M>(dx * dx + dy * dy + dz * dz, qi * qr[l], ai);
+            for (c, (d, g)) in [(dx, &mut gxr[l]), (dy, &mut gyr[l]), (dz, &mut gzr[l])].into_iter().enumerate() {
+                let t = w * d;
+                acc[c][l] += t;
+                *g -= t;
+            }
+        }
+        let s = lanes_reduce(&acc);
+        fx[k] += s[0];
+        fy[k] += s[1];
+        fz[k] += s[2];
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Simd: x86_64 intrinsics
 // ---------------------------------------------------------------------------------------------
 
@@ -544,6 +901,69 @@ mod x86 {
     use std::arch::x86_64::*;
 
     use super::{Beads, CoulombLaw, INV, SOFT_CONST, SOFT_SLICE, SimdPath, TINY_R2};
+
+    /// Row `i` of the triangle: pointers to bead `i + 1` in the inputs and in the block's
+    /// force slices; the row has `n − i − 1` pairs.
+    struct RowPtrs {
+        x: *const f64,
+        y: *const f64,
+        z: *const f64,
+        q: *const f64,
+        f: [*mut f64; 3],
+    }
+
+    /// Rows `lo..hi` of the triangle into `fx, fy, fz` (bead `lo + k` at index k), on path `p`:
+    /// the intrinsics form of `super::sym_rows_lanes`, with the softening radius `a_i` (the
+    /// upstream member of every pair in row i).
+    ///
+    /// # Safety
+    /// The CPU must support `p`; `lo ≤ hi ≤ n = b.x.len()`; `b.y`, `b.z`, `b.q` (and `b.a` for
+    /// the softened law) have length n; `fx`, `fy`, `fz` have length `n − lo`. No alignment is
+    /// needed: every vector access is an unaligned (`loadu`/`storeu`) or masked one, and every
+    /// lane it reads or writes lies in its slice (full vectors end at or before the row's end,
+    /// the tail is masked). The slices do not overlap (`&mut` and `&`), so the stores into `f`
+    /// cannot change an input.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn sym_rows(
+        p: SimdPath,
+        law: CoulombLaw,
+        b: Beads<'_>,
+        lo: usize,
+        hi: usize,
+        fx: &mut [f64],
+        fy: &mut [f64],
+        fz: &mut [f64],
+    ) {
+        debug_assert!(lo <= hi && hi <= b.x.len() && [fx.len(), fy.len(), fz.len()] == [b.x.len() - lo; 3]);
+        // SAFETY: forwarded from the caller's contract.
+        unsafe {
+            match (p, law) {
+                (SimdPath::Avx512, CoulombLaw::InverseSquare) => sym512::<INV>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx512, CoulombLaw::Softened) => sym512::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2, CoulombLaw::InverseSquare) => sym256::<INV>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2, CoulombLaw::Softened) => sym256::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
+            }
+        }
+    }
+
+    /// Pointers for row `i` of a block starting at `lo`.
+    ///
+    /// # Safety
+    /// `lo ≤ i < n`, the inputs have length n and the force slices length `n − lo`, so every
+    /// pointer is at most one past the end of its slice.
+    #[inline(always)]
+    unsafe fn row_ptrs(b: Beads<'_>, lo: usize, i: usize, f: [&mut [f64]; 3]) -> RowPtrs {
+        // SAFETY: `i + 1 ≤ n` and `i + 1 − lo ≤ n − lo` (caller's contract).
+        unsafe {
+            RowPtrs {
+                x: b.x.as_ptr().add(i + 1),
+                y: b.y.as_ptr().add(i + 1),
+                z: b.z.as_ptr().add(i + 1),
+                q: b.q.as_ptr().add(i + 1),
+                f: f.map(|f| f.as_mut_ptr().add(i + 1 - lo)),
+            }
+        }
+    }
 
     /// Row `i` on path `p`.
     ///
@@ -659,6 +1079,90 @@ mod x86 {
         reduce512(acc)
     }
 
+    /// The symmetric form of [`pairs512`]: pairs `(i, i+1+t+l)` for the lanes l of `k`.
+    ///
+    /// # Safety
+    /// Lanes set in `k` index within the row (`t + l < n − i − 1`); with `TAIL = false`, `k`
+    /// must be all ones (full, unmasked loads and stores).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    unsafe fn sym_pairs512<const M: u8, const TAIL: bool>(p: &RowPtrs, t: usize, k: __mmask8, ri: [__m512d; 5], acc: &mut [__m512d; 3]) {
+        // SAFETY: the caller guarantees the lanes of `k` are in bounds; masked loads and stores
+        // do not touch (or fault on) the other lanes.
+        unsafe {
+            let ld = |q: *const f64| if TAIL { _mm512_maskz_loadu_pd(k, q) } else { _mm512_loadu_pd(q) };
+            let xj = ld(p.x.add(t));
+            let yj = ld(p.y.add(t));
+            let zj = ld(p.z.add(t));
+            let qj = ld(p.q.add(t));
+            let d = [_mm512_sub_pd(ri[0], xj), _mm512_sub_pd(ri[1], yj), _mm512_sub_pd(ri[2], zj)];
+            let r2 = _mm512_fmadd_pd(d[2], d[2], _mm512_fmadd_pd(d[1], d[1], _mm512_mul_pd(d[0], d[0])));
+            let ok = k & _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(r2, _mm512_set1_pd(TINY_R2));
+            // 1/R and 1/(R + a_i) exactly as in `pairs512` (rsqrt14/rcp14, two Newton steps each).
+            let h = _mm512_mul_pd(r2, _mm512_set1_pd(0.5));
+            let c15 = _mm512_set1_pd(1.5);
+            let mut y = _mm512_rsqrt14_pd(r2);
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(h, y), y, c15));
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(h, y), y, c15));
+            let qy = _mm512_mul_pd(_mm512_mul_pd(ri[4], qj), y);
+            let w = if M == INV {
+                _mm512_mul_pd(qy, _mm512_mul_pd(y, y))
+            } else {
+                let s = _mm512_fmadd_pd(r2, y, ri[3]);
+                let c2 = _mm512_set1_pd(2.0);
+                let mut u = _mm512_rcp14_pd(s);
+                u = _mm512_mul_pd(u, _mm512_fnmadd_pd(s, u, c2));
+                u = _mm512_mul_pd(u, _mm512_fnmadd_pd(s, u, c2));
+                _mm512_mul_pd(qy, _mm512_mul_pd(u, u))
+            };
+            let w = _mm512_maskz_mov_pd(ok, w);
+            for c in 0..3 {
+                acc[c] = _mm512_fmadd_pd(w, d[c], acc[c]);
+                let f = p.f[c].add(t);
+                let g = _mm512_fnmadd_pd(w, d[c], ld(f));
+                if TAIL {
+                    _mm512_mask_storeu_pd(f, k, g);
+                } else {
+                    _mm512_storeu_pd(f, g);
+                }
+            }
+        }
+    }
+
+    /// AVX-512F rows of the triangle (see [`sym_rows`]).
+    #[target_feature(enable = "avx512f")]
+    unsafe fn sym512<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
+        let n = b.x.len();
+        for i in lo..hi {
+            let qi = b.q[i];
+            if qi == 0.0 {
+                continue;
+            }
+            let ai = if M == INV { 0.0 } else { b.a[i] };
+            let ri = [b.x[i], b.y[i], b.z[i], ai, qi].map(|v| _mm512_set1_pd(v));
+            let mut acc = [_mm512_setzero_pd(); 3];
+            let m = n - i - 1;
+            // SAFETY: `lo ≤ i < n` and the lengths are the caller's contract; full vectors cover
+            // [t, t+8) ⊂ [0, m), the tail mask covers [t, m).
+            unsafe {
+                let p = row_ptrs(b, lo, i, [&mut *fx, &mut *fy, &mut *fz]);
+                let mut t = 0;
+                while t + 8 <= m {
+                    sym_pairs512::<M, false>(&p, t, 0xff, ri, &mut acc);
+                    t += 8;
+                }
+                if t < m {
+                    sym_pairs512::<M, true>(&p, t, ((1u32 << (m - t)) - 1) as __mmask8, ri, &mut acc);
+                }
+            }
+            let s = reduce512(acc);
+            let k = i - lo;
+            fx[k] += s[0];
+            fy[k] += s[1];
+            fz[k] += s[2];
+        }
+    }
+
     // ----- AVX2 + FMA ------------------------------------------------------------------------
 
     /// One vector of 4 pairs at `j` under lane mask `k` (all-ones lanes are active).
@@ -741,5 +1245,98 @@ mod x86 {
             segment256::<SOFT_CONST>(b, i + 1, b.x.len(), ri, &mut acc);
         }
         reduce256(acc)
+    }
+
+    /// The symmetric form of [`pairs256`]: pairs `(i, i+1+t+l)` for the active lanes l of `k`.
+    ///
+    /// # Safety
+    /// Active lanes of `k` index within the row (`t + l < n − i − 1`); with `TAIL = false`, `k`
+    /// must be all ones (full, unmasked loads and stores).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn sym_pairs256<const M: u8, const TAIL: bool>(p: &RowPtrs, t: usize, k: __m256i, ri: [__m256d; 5], acc: &mut [__m256d; 3]) {
+        // SAFETY: the caller guarantees the active lanes of `k` are in bounds; `vmaskmovpd`
+        // neither touches nor faults on inactive lanes. Full vectors are plain unaligned
+        // loads and stores (Zen 1's masked store is microcoded and slow).
+        unsafe {
+            let ld = |q: *const f64| if TAIL { _mm256_maskload_pd(q, k) } else { _mm256_loadu_pd(q) };
+            let xj = ld(p.x.add(t));
+            let yj = ld(p.y.add(t));
+            let zj = ld(p.z.add(t));
+            let qj = ld(p.q.add(t));
+            let d = [_mm256_sub_pd(ri[0], xj), _mm256_sub_pd(ri[1], yj), _mm256_sub_pd(ri[2], zj)];
+            let r2 = _mm256_fmadd_pd(d[2], d[2], _mm256_fmadd_pd(d[1], d[1], _mm256_mul_pd(d[0], d[0])));
+            let mut ok = _mm256_cmp_pd::<_CMP_NLT_UQ>(r2, _mm256_set1_pd(TINY_R2));
+            if TAIL {
+                ok = _mm256_and_pd(ok, _mm256_castsi256_pd(k));
+            }
+            let r = _mm256_sqrt_pd(r2);
+            let den = if M == INV {
+                _mm256_mul_pd(r2, r)
+            } else {
+                let s = _mm256_add_pd(r, ri[3]);
+                _mm256_mul_pd(r, _mm256_mul_pd(s, s))
+            };
+            let w = _mm256_and_pd(ok, _mm256_div_pd(_mm256_mul_pd(ri[4], qj), den));
+            for c in 0..3 {
+                acc[c] = _mm256_fmadd_pd(w, d[c], acc[c]);
+                let f = p.f[c].add(t);
+                let g = _mm256_fnmadd_pd(w, d[c], ld(f));
+                if TAIL {
+                    _mm256_maskstore_pd(f, k, g);
+                } else {
+                    _mm256_storeu_pd(f, g);
+                }
+            }
+        }
+    }
+
+    /// Lane mask of the first `m` lanes (`1 ≤ m ≤ 3` in use).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn first_lanes256(m: usize) -> __m256i {
+        _mm256_cmpgt_epi64(_mm256_set1_epi64x(m as i64), _mm256_setr_epi64x(0, 1, 2, 3))
+    }
+
+    /// AVX2+FMA rows of the triangle (see [`sym_rows`]).
+    ///
+    /// Measured alternatives on Zen 1 (n = 2000, ns per unordered pair, this loop ≈ 2.9): a
+    /// two-pass chunk (all `w` of 32 pairs first, then the updates) no better, since LLVM keeps
+    /// the differences on the stack; two rows per `j` vector (shared loads and `f_j` update)
+    /// ≈ the same, as it spills registers; `t = w d` with adds instead of FMAs 3.0; an f32
+    /// `sqrtps` seed with a Heron step folded into the one division 3.45; one division shared by
+    /// two vectors 4.0. Zen 1's divider does not overlap well with the extra FMAs this loop has
+    /// over the full row (11 multiply/FMA per vector against 7).
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn sym256<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
+        let n = b.x.len();
+        for i in lo..hi {
+            let qi = b.q[i];
+            if qi == 0.0 {
+                continue;
+            }
+            let ai = if M == INV { 0.0 } else { b.a[i] };
+            let ri = [b.x[i], b.y[i], b.z[i], ai, qi].map(|v| _mm256_set1_pd(v));
+            let mut acc = [_mm256_setzero_pd(); 3];
+            let m = n - i - 1;
+            // SAFETY: `lo ≤ i < n` and the lengths are the caller's contract; full vectors cover
+            // [t, t+4) ⊂ [0, m), the tail mask covers [t, m).
+            unsafe {
+                let p = row_ptrs(b, lo, i, [&mut *fx, &mut *fy, &mut *fz]);
+                let mut t = 0;
+                while t + 4 <= m {
+                    sym_pairs256::<M, false>(&p, t, _mm256_set1_epi64x(-1), ri, &mut acc);
+                    t += 4;
+                }
+                if t < m {
+                    sym_pairs256::<M, true>(&p, t, first_lanes256(m - t), ri, &mut acc);
+                }
+            }
+            let s = reduce256(acc);
+            let k = i - lo;
+            fx[k] += s[0];
+            fy[k] += s[1];
+            fz[k] += s[2];
+        }
     }
 }

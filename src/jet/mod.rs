@@ -6,6 +6,7 @@
 
 pub mod coulomb;
 pub mod export;
+pub mod imex;
 pub mod import;
 pub mod legacy;
 pub mod model;

@@ -51,7 +51,7 @@ use super::params::{
 };
 use super::scene::{Scene, StressModel};
 use crate::error::{Error, Result};
-use crate::sde::{ConstantNoise, NoiseGroups, Sde};
+use crate::sde::{ConstantNoise, KineticSplit, NoiseGroups, Sde};
 
 type V3 = Vector3<f64>;
 
@@ -90,6 +90,15 @@ impl Nozzle {
         v
     }
 
+    /// The time derivative of [`Nozzle::position`], `(0, −ωA sin(ωt+φ), ωA cos(ωt+φ))`. The
+    /// model's [`Nozzle::velocity`] differs from it by a constant: `v_s` along x (material
+    /// leaves the fixed nozzle at the launch speed) and JETSPIN's offset in (y, z).
+    pub fn path_velocity(&self, t: f64) -> V3 {
+        let th = self.omega * t + self.phase;
+        let wa = self.omega * self.amplitude;
+        V3::new(0.0, -wa * th.sin(), wa * th.cos())
+    }
+
     /// Acceleration `(0, −ω² y, −ω² z)`, the same under both velocity conventions (the
     /// JETSPIN offset is constant); the upstream `a` of segment 1 in the Kelvin–Voigt `l̈`.
     pub fn acceleration(&self, t: f64) -> V3 {
@@ -116,6 +125,46 @@ pub struct Terms {
     pub lift: bool,
     /// Noise intensity `D_v` (m² s⁻³).
     pub noise: Option<f64>,
+}
+
+/// Which force terms a drift evaluation includes ([`JetModel::drift_with`]); a term the
+/// scene does not have stays absent whatever the mask says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct TermMask {
+    pub gravity: bool,
+    pub field: bool,
+    pub coulomb: bool,
+    pub viscoelastic: bool,
+    pub surface_tension: bool,
+    pub drag: bool,
+    pub lift: bool,
+}
+
+impl TermMask {
+    /// Every term: the drift.
+    pub const ALL: TermMask =
+        TermMask { gravity: true, field: true, coulomb: true, viscoelastic: true, surface_tension: true, drag: true, lift: true };
+    /// The velocity-independent forces (BAOAB-J's B step, methods.md §1.11).
+    pub const CONSERVATIVE: TermMask = TermMask { drag: false, lift: false, ..TermMask::ALL };
+    /// The lift alone (inside BAOAB-J's D step).
+    pub const LIFT: TermMask =
+        TermMask { gravity: false, field: false, coulomb: false, viscoelastic: false, surface_tension: false, drag: false, lift: true };
+}
+
+impl Terms {
+    /// The terms that are both present and in `mask` (the noise is not a drift term: kept).
+    fn masked(&self, mask: TermMask) -> Terms {
+        Terms {
+            gravity: self.gravity.filter(|_| mask.gravity),
+            field: self.field.filter(|_| mask.field),
+            coulomb: self.coulomb && mask.coulomb,
+            viscoelastic: self.viscoelastic.filter(|_| mask.viscoelastic),
+            surface_tension: self.surface_tension && mask.surface_tension,
+            drag: self.drag && mask.drag,
+            lift: self.lift && mask.lift,
+            noise: self.noise,
+        }
+    }
 }
 
 /// Bead arrays (structure of arrays), jet beads `1..=N` at positions `0..N`.
@@ -206,6 +255,9 @@ pub struct JetModel {
     /// Full drift for [`JetModel::stress_rate`] under Kelvin–Voigt (it needs the
     /// accelerations); a separate lock from `scratch`, which the drift takes.
     kv_drift: Mutex<Vec<f64>>,
+    /// Lift midpoint of the kinetic split's D flow: the half-step state and the lift
+    /// acceleration, `2·7N` (a separate lock from `scratch`, which the drift takes).
+    split: Mutex<Vec<f64>>,
 }
 
 /// Draw the nozzle phase when the scene does not fix it: `φ = 2π U`, `U` from the keyed
@@ -288,6 +340,7 @@ impl JetModel {
             groups: NoiseGroups { groups: vec![] },
             scratch: Mutex::new(Scratch::default()),
             kv_drift: Mutex::new(Vec::new()),
+            split: Mutex::new(Vec::new()),
         };
         let id = model.take_id();
         model.push_bead_front(id);
@@ -398,10 +451,15 @@ impl JetModel {
             for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
                 grow(v, n + 2);
             }
+            // The symmetric kernel's per-block force buffers, for the same n + 2 points.
+            self.coulomb.reserve(n + 2);
         }
         if kv {
             let b = self.kv_drift.get_mut().unwrap_or_else(|p| p.into_inner());
             grow(b, 7 * n);
+        }
+        if self.terms.lift {
+            grow(self.split.get_mut().unwrap_or_else(|p| p.into_inner()), 14 * n);
         }
     }
 
@@ -413,6 +471,12 @@ impl JetModel {
     /// The imposed strain rate ε̇ (1/s) when the scene prescribes a single stretched element.
     pub fn imposed_strain_rate(&self) -> Option<f64> {
         self.stretch
+    }
+
+    /// Whether the viscoelastic force transmits only tension (`σ → max(σ, 0)`) in this
+    /// scene (its convention set and terms).
+    pub fn tension_only(&self) -> bool {
+        self.clip
     }
 
     /// Position of the pending bead given bead 1's position and the nozzle's.
@@ -512,14 +576,15 @@ impl JetModel {
     }
 }
 
-impl Sde for JetModel {
-    type Diffusion = ConstantNoise;
-
-    fn dim(&self) -> usize {
-        7 * self.n()
-    }
-
-    fn drift(&self, t: f64, x: &[f64], out: &mut [f64]) {
+impl JetModel {
+    /// The drift with only the force terms in `mask` in the velocity rows (a term the scene
+    /// does not have stays absent). The position rows (`ṙ = v`) and the stress rows are
+    /// always the full drift's: the geometry and the stress rates do not depend on the mask.
+    /// (Under Kelvin–Voigt the stress rate reads the accelerations of this evaluation, so it
+    /// is only meaningful with [`TermMask::ALL`]; the splitting schemes refuse that law.)
+    /// `drift` is `drift_with(.., TermMask::ALL)`; the splittings use the parts, so that no
+    /// force formula exists twice. Allocation-free like the drift.
+    pub(crate) fn drift_with(&self, t: f64, x: &[f64], out: &mut [f64], mask: TermMask) {
         let n = self.n();
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
@@ -557,7 +622,9 @@ impl Sde for JetModel {
         }
         let pending_r = self.pending.map(|_| self.pending_position(r0, if n > 0 { Self::r(x, 1) } else { r0 }));
         // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
-        let curv = self.terms.surface_tension || self.terms.lift;
+        // The force terms this evaluation includes.
+        let act = self.terms.masked(mask);
+        let curv = act.surface_tension || act.lift;
         if curv {
             for k in 1..n {
                 let up = if k == 1 { pending_r.unwrap_or(r0) } else { Self::r(x, k - 1) };
@@ -566,7 +633,7 @@ impl Sde for JetModel {
             }
         }
         // Coulomb: beads 1..N, the nozzle point, and the pending bead.
-        if self.terms.coulomb {
+        if act.coulomb {
             let np = n + 1 + self.pending.is_some() as usize;
             for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
                 resize(v, np);
@@ -596,8 +663,8 @@ impl Sde for JetModel {
             }
             let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
             let (fx, fy, fz) = (&mut s.fx[..np], &mut s.fy[..np], &mut s.fz[..np]);
-            // Rows split over threads from ~150 beads (1.85× on two free cores, measured in
-            // benches/coulomb.rs); bit-identical to the serial sum either way.
+            // Threads from 150 beads (the symmetric kernel's SYM_SPLIT_MIN; 1.3× at 150, 1.7× at
+            // 200 on two free cores, benches/README.md); bit-identical to the serial sum either way.
             let res = if np >= 150 {
                 self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz)
             } else {
@@ -651,28 +718,28 @@ impl Sde for JetModel {
             let mk = self.beads.mass[k - 1];
             let qk = self.beads.charge[k - 1];
             let mut f = V3::zeros();
-            if let Some(g) = self.terms.gravity {
+            if let Some(g) = act.gravity {
                 f.x += mk * g;
             }
-            if let Some(e0) = self.terms.field {
+            if let Some(e0) = act.field {
                 f.x += qk * e0;
             }
-            if self.terms.coulomb {
+            if act.coulomb {
                 f += V3::new(s.fx[k - 1], s.fy[k - 1], s.fz[k - 1]) * COULOMB_K;
             }
-            if self.terms.viscoelastic.is_some() {
+            if act.viscoelastic.is_some() {
                 f -= s.tan[k] * (s.area[k] * sig(k));
                 if k < n {
                     f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
                 }
             }
             let mean_area = if k < n { 0.25 * (s.area[k].sqrt() + s.area[k + 1].sqrt()).powi(2) } else { 0.0 };
-            if self.terms.surface_tension && k < n {
+            if act.surface_tension && k < n {
                 f += s.kappa_c[k] * (m.surface_tension * mean_area);
             }
-            if self.terms.drag || self.terms.lift {
+            if act.drag || act.lift {
                 let u = (vk - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
-                if self.terms.drag {
+                if act.drag {
                     let base = d.drag_coefficient * s.len[k].powf(0.905);
                     let mag = match self.conventions.drag {
                         DragLaw::EvenLegacy => base * u.abs().powf(1.19),
@@ -680,7 +747,7 @@ impl Sde for JetModel {
                     };
                     f -= s.tan[k] * mag;
                 }
-                if self.terms.lift && k < n {
+                if act.lift && k < n {
                     f -= s.kappa_c[k] * (rho_a * mean_area * lift_len(k) * u * u);
                 }
             }
@@ -713,6 +780,18 @@ impl Sde for JetModel {
             };
         }
     }
+}
+
+impl Sde for JetModel {
+    type Diffusion = ConstantNoise;
+
+    fn dim(&self) -> usize {
+        7 * self.n()
+    }
+
+    fn drift(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        self.drift_with(t, x, out, TermMask::ALL)
+    }
 
     fn diffusion(&self) -> &ConstantNoise {
         &self.noise
@@ -725,5 +804,213 @@ impl Sde for JetModel {
 
     fn noise_groups(&self) -> Option<&NoiseGroups> {
         if self.groups.groups.is_empty() { None } else { Some(&self.groups) }
+    }
+
+    fn kinetic(&self) -> Option<&dyn KineticSplit> {
+        // Kelvin–Voigt's stress rate reads the accelerations, so there is neither a
+        // velocity-independent B part nor an exponential A update for it: BAOAB-J then takes
+        // its documented fallback (the whole drift as the D flow, explicit midpoint).
+        if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) { None } else { Some(self) }
+    }
+}
+
+/// The Maxwell stress after a time `s` under a strain increment `Δε` at constant strain rate
+/// (`ln l` linear in time), `σ̇ = G ε̇ − σ/τ`, `ε̇ = Δε/s`:
+/// `σ(s) = e^{−s/τ} σ + G Δε φ₁(−s/τ)`, `φ₁(z) = (e^z − 1)/z` (by `expm1`, accurate for
+/// small `|z|`). Exact when `ln l` is linear in time, L-stable, and in the Newtonian limit
+/// `τ ≪ s` it gives the viscous stress `μ Δε/s` (methods.md §1.11).
+pub fn maxwell_exponential(sigma: f64, d_eps: f64, s: f64, g: f64, tau: f64) -> f64 {
+    let z = -s / tau;
+    let phi1 = if z == 0.0 { 1.0 } else { z.exp_m1() / z };
+    z.exp() * sigma + g * d_eps * phi1
+}
+
+/// The exact flow of the drag along a fixed tangent, `u̇ = −Γ|u|^{0.19}u` (odd law) or
+/// `u̇ = −Γ|u|^{1.19}` (JETSPIN's even law), from `u₀` over a time `s`:
+/// `u(s) = sgn(u₀)(|u₀|^{−0.19} + 0.19 Γ s)^{−1/0.19}`, and `u₀ = 0` stays 0 (methods.md
+/// §1.11). It preserves the sign and contracts, and needs no derivative of `|u|^{0.19}`. The
+/// even law is the same for `u₀ > 0`; for `u₀ < 0` it *accelerates* backwards,
+/// `|u|(s) = (|u₀|^{−0.19} − 0.19 Γ s)^{−1/0.19}`, which blows up at
+/// `s* = |u₀|^{−0.19}/(0.19Γ)`: beyond it the answer is `−∞` (the runner then stops on the
+/// non-finite state).
+pub fn drag_flow_speed(u0: f64, gamma: f64, s: f64, law: DragLaw) -> f64 {
+    const P: f64 = 0.19;
+    if u0 == 0.0 {
+        return 0.0;
+    }
+    let w = u0.abs().powf(-P);
+    let grow = law == DragLaw::EvenLegacy && u0 < 0.0;
+    let b = if grow { w - P * gamma * s } else { w + P * gamma * s };
+    if !(b > 0.0) {
+        return f64::NEG_INFINITY;
+    }
+    u0.signum() * b.powf(-1.0 / P)
+}
+
+/// BAOAB-J's split of the jet (methods.md §1.11), for the generic `baoab-j` scheme:
+///
+/// * **B** (`conservative`): the accelerations of gravity, field, Coulomb, viscoelastic stress
+///   and surface tension — everything but drag and lift, which are the only `v`-dependent
+///   forces — from the model's own drift ([`JetModel::drift_with`]); zero in the position and
+///   stress rows.
+/// * **A** (`advect`): `r_k += s v_k` for free beads, the nozzle point moved to `t + s`; then
+///   every free element's stress by [`maxwell_exponential`] with `Δε_k = ln(l_k^{new}/l_k^{old})`,
+///   less `s (u_model − u_path)·t/l` at the midpoint where the drift's `l̇` gives the upstream
+///   end another velocity than its motion (the nozzle point's `v_s` x̂ and JETSPIN offset, a
+///   frozen bead's kept impact velocity). Frozen beads do not move and their stresses stay
+///   (model.md §4.5).
+/// * **D** (`dissipate`), positions frozen: the exact drag flow [`drag_flow_speed`] along
+///   each `t_k` (`v ← v + (u(s) − u₀) t_k`, `Γ = c_D l_k^{0.905}/m_k`), and the lift by one
+///   explicit midpoint step, composed as drag(s/2)·lift(s)·drag(s/2). The nozzle point, the
+///   only explicit time dependence of D (segment 1's tangent, bead 1's curvature), is taken
+///   at the midpoint `t + s/2`: BAOAB-J's two D(h/2) then sit at `t + h/4` and `t + 3h/4`,
+///   symmetric about the time `t + h/2` of the frozen positions, so the offsets cancel to the
+///   splitting's second order.
+///
+/// The three generators add up to the drift (checked in tests/imex.rs). The noise acts on
+/// velocities only. **Imposed stretch**: no force acts, so B and D are empty and A is the
+/// exact prescribed motion — the flow of `ṙ = v`, `v̇ = ε̇²(r − r₀)` (nozzle point at rest),
+/// `r ← r cosh ε̇s + v sinh(ε̇s)/ε̇`, `v ← r ε̇ sinh ε̇s + v cosh ε̇s` — followed by the same
+/// exponential stress update: BAOAB-J is then exact for the Maxwell element up to round-off
+/// (the one case where A changes velocities). Kelvin–Voigt has no split ([`Sde::kinetic`]
+/// gives `None`).
+impl KineticSplit for JetModel {
+    fn conservative(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.n();
+        if self.stretch.is_some() {
+            out.fill(0.0);
+            return;
+        }
+        self.drift_with(t, x, out, TermMask::CONSERVATIVE);
+        out[..3 * n].fill(0.0);
+        out[6 * n..7 * n].fill(0.0);
+    }
+
+    fn advect(&self, t: f64, s: f64, x: &mut [f64]) {
+        let n = self.n();
+        let (g, tau) = (self.material.elastic_modulus, self.derived.tau);
+        let maxwell = self.terms.viscoelastic == Some(StressModel::Maxwell);
+        let (p_old, p_new) = (self.nozzle.position(t), self.nozzle.position(t + s));
+        if let Some(e) = self.stretch {
+            let (ch, sh) = ((e * s).cosh(), (e * s).sinh());
+            let sh_e = if e != 0.0 { sh / e } else { s };
+            for k in 1..=n {
+                let (o, ov) = (3 * (k - 1), 3 * n + 3 * (k - 1));
+                let (rel, v) = (Self::r(x, k) - p_old, Self::v(x, n, k));
+                let (rn, vn) = (rel * ch + v * sh_e, rel * (e * sh) + v * ch);
+                let r_new = p_new + rn;
+                for c in 0..3 {
+                    x[o + c] = r_new[c];
+                    x[ov + c] = vn[c];
+                }
+                if maxwell {
+                    let i = 6 * n + k - 1;
+                    x[i] = maxwell_exponential(x[i], (rn.norm() / rel.norm()).ln(), s, g, tau);
+                }
+            }
+            return;
+        }
+        // Bead by bead from the nozzle: each element needs its upstream end before and after,
+        // and the velocity the drift's `l̇` gives that end (`up_model`) next to the one its path
+        // has (`up_path`). They differ for the nozzle point (its `v_s` along x and JETSPIN's
+        // offset) and for a frozen bead (the model keeps its impact velocity in `l̇`, but it
+        // does not move). Then `l̇/l = d ln l/dt − (up_model − up_path)·t/l`, and the strain
+        // increment is `ln(l_new/l_old)` minus that term's integral by the midpoint rule
+        // (second order, like the splitting), so A's generator is the drift's stress rate.
+        let (mut prev_old, mut prev_new) = (p_old, p_new);
+        let mut prev_mid = self.nozzle.position(t + 0.5 * s);
+        let (mut up_model, mut up_path) = (self.nozzle.velocity(t), self.nozzle.path_velocity(t));
+        for k in 1..=n {
+            let o = 3 * (k - 1);
+            let old = Self::r(x, k);
+            let v = Self::v(x, n, k);
+            let frozen = self.beads.frozen[k - 1];
+            let new = if frozen { old } else { old + v * s };
+            if !frozen {
+                for c in 0..3 {
+                    x[o + c] = new[c];
+                }
+                if maxwell {
+                    let i = 6 * n + k - 1;
+                    let mut d_eps = ((new - prev_new).norm() / (old - prev_old).norm()).ln();
+                    let slip = up_model - up_path;
+                    if slip != V3::zeros() {
+                        let e = (old + new) * 0.5 - prev_mid;
+                        d_eps -= s * slip.dot(&e) / e.norm_squared();
+                    }
+                    x[i] = maxwell_exponential(x[i], d_eps, s, g, tau);
+                }
+            }
+            prev_mid = (old + new) * 0.5;
+            (up_model, up_path) = (v, if frozen { V3::zeros() } else { v });
+            prev_old = old;
+            prev_new = new;
+        }
+    }
+
+    fn dissipate(&self, t: f64, s: f64, x: &mut [f64]) {
+        let (drag, lift) = (self.terms.drag, self.terms.lift);
+        if self.stretch.is_some() || !(drag || lift) {
+            return;
+        }
+        let tm = t + 0.5 * s;
+        match (drag, lift) {
+            (true, false) => self.drag_flow(tm, s, x),
+            (false, _) => self.lift_midpoint(tm, s, x),
+            (true, true) => {
+                self.drag_flow(tm, 0.5 * s, x);
+                self.lift_midpoint(tm, s, x);
+                self.drag_flow(tm, 0.5 * s, x);
+            }
+        }
+    }
+}
+
+impl JetModel {
+    /// The exact drag flow over `s` for every free bead, geometry from `x` with the nozzle
+    /// point at `t` (positions do not move, so the beads are independent).
+    fn drag_flow(&self, t: f64, s: f64, x: &mut [f64]) {
+        let n = self.n();
+        let r0 = self.nozzle.position(t);
+        let flow = V3::new(self.air.map_or(0.0, |a| a.velocity), 0.0, 0.0);
+        for k in 1..=n {
+            if self.beads.frozen[k - 1] {
+                continue;
+            }
+            let rp = if k == 1 { r0 } else { Self::r(x, k - 1) };
+            let e = Self::r(x, k) - rp;
+            let l = e.norm();
+            let tk = e / l;
+            let v = Self::v(x, n, k);
+            let u0 = (v - flow).dot(&tk);
+            // Per unit mass: the drift's force `c_D l^0.905 |u|^0.19 u` divided by m_k.
+            let gamma = self.derived.drag_coefficient * l.powf(0.905) / self.beads.mass[k - 1];
+            let dv = tk * (drag_flow_speed(u0, gamma, s, self.conventions.drag) - u0);
+            let o = 3 * n + 3 * (k - 1);
+            for c in 0..3 {
+                x[o + c] += dv[c];
+            }
+        }
+    }
+
+    /// One explicit midpoint step of the lift alone over `s` (nozzle point at `t`).
+    fn lift_midpoint(&self, t: f64, s: f64, x: &mut [f64]) {
+        let n = self.n();
+        let d = 7 * n;
+        let mut buf = self.split.lock().unwrap_or_else(|p| p.into_inner());
+        if buf.len() < 2 * d {
+            buf.resize(2 * d, 0.0); // only if the bead set grew without rebuild_noise
+        }
+        let (xh, a) = buf.split_at_mut(d);
+        let a = &mut a[..d];
+        self.drift_with(t, x, a, TermMask::LIFT);
+        xh.copy_from_slice(x);
+        for i in 3 * n..6 * n {
+            xh[i] += 0.5 * s * a[i];
+        }
+        self.drift_with(t, xh, a, TermMask::LIFT);
+        for i in 3 * n..6 * n {
+            x[i] += s * a[i];
+        }
     }
 }

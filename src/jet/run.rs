@@ -12,6 +12,7 @@
 
 use std::path::Path;
 
+use super::imex::{ImexSolver, ImexTheta};
 use super::legacy::LegacyJetspin;
 use super::model::JetModel;
 use super::observables::{Late, Observations, Stationary};
@@ -20,16 +21,24 @@ use super::scene::{Scene, Until};
 use crate::brownian::{BrownianPath, GridPath, rng::trajectory_key};
 use crate::error::{Error, Result};
 use crate::report::{CsvOut, num};
-use crate::scheme::{self, Scheme, SchemeName};
+use crate::scheme::{self, Scheme, SchemeName, Theta};
 use crate::sde::{Diffusion, Sde};
 
-/// A scheme for the jet: any generic explicit scheme, or JETSPIN's own.
+/// A scheme for the jet: any generic explicit scheme, JETSPIN's own, or the jet's IMEX-θ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JetScheme {
     /// A registered scheme (`em`, `milstein`, `platen15` (grouped), `sra1`, `sra3`, `heun-weak2`).
     Generic(SchemeName),
     /// `legacy-jetspin`.
     Legacy,
+    /// `imex[:θ]` (block Cholesky) or `imex-faer[:θ]` (faer sparse Cholesky): IMEX-θ with the
+    /// viscoelastic (v, σ) block implicit, θ ∈ [½, 1], default 1 ([`super::imex`]).
+    Imex {
+        /// θ.
+        theta: Theta,
+        /// Linear solver.
+        solver: ImexSolver,
+    },
 }
 
 impl JetScheme {
@@ -38,20 +47,35 @@ impl JetScheme {
         match s.trim() {
             "legacy-jetspin" => Ok(JetScheme::Legacy),
             "heun" => Ok(JetScheme::Generic(SchemeName::HeunWeak2)),
+            imex if imex.split(':').next().is_some_and(|b| matches!(b.trim(), "imex" | "imex-faer")) => {
+                let (base, param) = imex.split_once(':').map_or((imex, None), |(b, p)| (b.trim(), Some(p.trim())));
+                let solver = if base == "imex" { ImexSolver::BlockThomas } else { ImexSolver::Faer };
+                let theta = match param {
+                    None => Theta::ONE,
+                    Some(p) => {
+                        let v: f64 = p.parse().map_err(|_| Error::invalid(format!("θ of scheme `{base}`"), p, "must be a number in [0.5, 1], e.g. imex:0.5"))?;
+                        if !(0.5..=1.0).contains(&v) {
+                            return Err(Error::invalid(format!("θ of scheme `{base}`"), p, "must be in [0.5, 1]: IMEX-θ is A-stable on the stiff block only for θ ≥ ½ (methods.md §1.8)"));
+                        }
+                        Theta::new(v)?
+                    }
+                };
+                Ok(JetScheme::Imex { theta, solver })
+            }
             other => {
                 let name = SchemeName::parse(other).map_err(|e| match e {
-                    Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin") },
+                    Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin, imex[:θ], imex-faer[:θ] (θ in [0.5, 1], default 1)") },
                     e => e,
                 })?;
                 // The drift-implicit schemes would take the jet's Jacobian by finite
                 // differences: 7N drift evaluations of O(N²) each and a dense 7N × 7N LU per
                 // Newton iteration (~0.3 s a step at N = 150). The jet's implicit scheme is
-                // the IMEX-θ split of the stress block (methods.md §1.8), still to come.
+                // the IMEX-θ split of the stress block (methods.md §1.8): `imex`.
                 if matches!(name, SchemeName::ThetaEm(_) | SchemeName::ThetaMilstein(_) | SchemeName::Ssbe | SchemeName::Trapezoidal15) {
                     return Err(Error::invalid(
                         "--scheme",
                         other,
-                        "drift-implicit schemes are not offered on the jet (a dense finite-difference Jacobian of the whole jet per Newton iteration); use an explicit scheme, baoab-j, or legacy-jetspin",
+                        "drift-implicit schemes are not offered on the jet (a dense finite-difference Jacobian of the whole jet per Newton iteration); use imex (the jet's IMEX-θ), an explicit scheme, baoab-j, or legacy-jetspin",
                     ));
                 }
                 Ok(JetScheme::Generic(name))
@@ -64,6 +88,8 @@ impl JetScheme {
         match self {
             JetScheme::Generic(s) => s.as_str(),
             JetScheme::Legacy => "legacy-jetspin",
+            JetScheme::Imex { solver: ImexSolver::BlockThomas, .. } => "imex",
+            JetScheme::Imex { solver: ImexSolver::Faer, .. } => "imex-faer",
         }
     }
 
@@ -71,6 +97,19 @@ impl JetScheme {
         match self {
             JetScheme::Generic(s) => scheme::build(model, *s, &model.name),
             JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),
+            JetScheme::Imex { theta, solver } => Ok(Box::new(ImexTheta::new(model, theta.value(), *solver)?)),
+        }
+    }
+}
+
+/// The full spelling, which [`JetScheme::parse`] reads back: [`JetScheme::name`] plus θ where
+/// it is not the default (`imex:0.5`).
+impl std::fmt::Display for JetScheme {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            JetScheme::Generic(s) => write!(f, "{s}"),
+            JetScheme::Imex { theta, .. } if *theta != Theta::ONE => write!(f, "{}:{}", self.name(), theta.value()),
+            _ => f.write_str(self.name()),
         }
     }
 }

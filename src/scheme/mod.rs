@@ -14,6 +14,7 @@
 //! name (`theta-em:1`; see [`Theta`]).
 
 pub mod baoab;
+pub mod doubling;
 pub mod em;
 pub mod heun;
 pub mod implicit;
@@ -287,10 +288,25 @@ pub trait Scheme<M: Sde>: Send {
     /// `dz` (length `m`, or empty when [`SchemeMeta::needs_dz`] is false).
     fn step(&mut self, model: &M, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]);
 
-    /// The embedded local error estimate of the last step, if the scheme has one.
+    /// The embedded local error estimate of the last step, if the scheme has one: the
+    /// difference `X_{n+1} − X̂_{n+1}` between the scheme's result and a lower-order companion
+    /// computed from the same stages and increments (methods.md §2.1, E1), or the
+    /// step-doubling difference of [`doubling::StepDoubling`] (E3).
     fn error_estimate(&self) -> Option<&[f64]> {
         None
     }
+
+    /// Whether each step needs the increments of its two halves `[t, t + h/2]` and
+    /// `[t + h/2, t + h]` as well as of the whole step (step doubling). The solve loop then
+    /// queries the path for both halves — so the midpoint is a point of the *same* path —
+    /// composes the whole-step increments from them by Chen's relation, and hands the halves
+    /// over with [`Scheme::set_halves`] before calling [`Scheme::step`]. `false` by default.
+    fn needs_halves(&self) -> bool {
+        false
+    }
+
+    /// The half-step increments of the next step (called only if [`Scheme::needs_halves`]).
+    fn set_halves(&mut self, _halves: &Halves<'_>) {}
 
     /// The error of the last step if it failed, taken (a second call gives `None`). Implicit
     /// schemes report a Newton failure here ([`Error::NewtonFailed`]) and leave the state at
@@ -299,6 +315,29 @@ pub trait Scheme<M: Sde>: Send {
     fn take_failure(&mut self) -> Option<Error> {
         None
     }
+}
+
+/// The increments of the two halves of a step, for [`Scheme::set_halves`].
+#[derive(Debug, Clone, Copy)]
+pub struct Halves<'a> {
+    /// Length of the first half.
+    pub h1: f64,
+    /// `ΔW` over the first half.
+    pub dw1: &'a [f64],
+    /// `ΔZ` over the first half (empty when the scheme does not use `ΔZ`).
+    pub dz1: &'a [f64],
+    /// Length of the second half.
+    pub h2: f64,
+    /// `ΔW` over the second half.
+    pub dw2: &'a [f64],
+    /// `ΔZ` over the second half (empty when the scheme does not use `ΔZ`).
+    pub dz2: &'a [f64],
+}
+
+/// Build scheme `name` for `model` wrapped in step doubling ([`doubling::StepDoubling`]),
+/// which gives any scheme a local error estimate.
+pub fn build_doubled<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
+    Ok(Box::new(doubling::StepDoubling::new(model, build(model, name, problem)?)))
 }
 
 /// The error for a scheme that does not apply to a model's noise structure.

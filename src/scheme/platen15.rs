@@ -202,6 +202,13 @@ where
 }
 
 /// Platen 1.5 for diagonal noise.
+///
+/// Embedded estimate: the difference to the derivative-free Milstein companion
+/// `X̂^k = X^k + a^k h + b^k ΔW^k + (1/(4√h))[b^k(Υ^k_+) − b^k(Υ^k_−)]((ΔW^k)² − h)` built from
+/// the same stages, i.e. the `ΔZ`, `h²`, `I_(0,k)` and `I_(k,k,k)` terms. Against EM the
+/// difference would be dominated by the Milstein term `O(h)`, which is the error of neither
+/// solution; against Milstein it is `O(h^{3/2})`, the local error of the order-1 companion,
+/// as E1 asks (methods.md §2.1; with constant `b` it reduces to the additive E1 estimate).
 #[derive(Debug, Clone)]
 pub struct PlatenDiagonal {
     a0: Vec<f64>,
@@ -209,6 +216,7 @@ pub struct PlatenDiagonal {
     am: Vec<f64>,
     y: Vec<f64>,
     acc: Vec<f64>,
+    est: Vec<f64>,
 }
 
 impl PlatenDiagonal {
@@ -221,6 +229,7 @@ impl PlatenDiagonal {
             am: vec![0.0; d],
             y: vec![0.0; d],
             acc: vec![0.0; d],
+            est: vec![0.0; d],
         }
     }
 }
@@ -261,24 +270,40 @@ where
         }
         for k in 0..d {
             let xk = x[k];
-            let b0 = b.b(t, k, xk);
-            let xs = xk + h * self.a0[k] / m;
-            let up = xs + sh * b0;
-            let dn = xs - sh * b0;
-            let bu = b.b(ts, k, up);
-            let bd = b.b(ts, k, dn);
-            let bs = b.b(ts, k, xs);
-            let w = dw[k];
-            let t1 = (bu - bd) / (4.0 * sh) * (w * w - h);
-            let second = (bu - 2.0 * b0 + bd) + 2.0 * (m - 1.0) * (bs - b0);
-            let t2 = second / (2.0 * h) * (h * w - dz[k]);
-            let bpp = b.b(ts, k, up + sh * bu);
-            let bpm = b.b(ts, k, up - sh * bu);
-            let t3 = (bpp - bpm - bu + bd) / (4.0 * h) * (w * w / 3.0 - h) * w;
-            x[k] = xk + self.a0[k] * h + b0 * w + self.acc[k] + t1 + t2 + t3;
+            let [bw, t1, t2, t3] = diagonal_noise_terms(b, t, h, m, k, xk, self.a0[k], dw[k], dz[k]);
+            x[k] = xk + self.a0[k] * h + bw + self.acc[k] + t1 + t2 + t3;
+            self.est[k] = self.acc[k] + t2 + t3;
         }
     }
     fn error_estimate(&self) -> Option<&[f64]> {
-        Some(&self.acc)
+        Some(&self.est)
     }
+}
+
+/// The noise part of Platen's order-1.5 step for component `k` of a diagonal noise
+/// (K&P (11.2.1) in derivative-free form, `m = d` supporting values):
+/// `b ΔW + (b₊ − b₋)/(4√h)(ΔW² − h) + [b₊ − 2b + b₋ + 2(m−1)(b̄ − b)]/(2h) (hΔW − ΔZ)
+///  + (b₊₊ − b₊₋ − b₊ + b₋)/(4h)(ΔW²/3 − h)ΔW`, with `b̄ = b(x + h a/m)`,
+/// `b± = b(x̄ ± √h b)` and `b₊± = b(x̄ + √h b ± √h b₊)` at `t + h/m`.
+/// Shared by the explicit scheme and the implicit trapezoidal one (§1.9), whose noise
+/// terms are the same. Returned as the four terms, so that callers keep their own order of
+/// summation (results stay bit-identical to the former inline code).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn diagonal_noise_terms<B: DiagonalNoise>(b: &B, t: f64, h: f64, m: f64, k: usize, xk: f64, ak: f64, w: f64, dz: f64) -> [f64; 4] {
+    let sh = h.sqrt();
+    let ts = t + h / m;
+    let b0 = b.b(t, k, xk);
+    let xs = xk + h * ak / m;
+    let up = xs + sh * b0;
+    let dn = xs - sh * b0;
+    let bu = b.b(ts, k, up);
+    let bd = b.b(ts, k, dn);
+    let bs = b.b(ts, k, xs);
+    let t1 = (bu - bd) / (4.0 * sh) * (w * w - h);
+    let second = (bu - 2.0 * b0 + bd) + 2.0 * (m - 1.0) * (bs - b0);
+    let t2 = second / (2.0 * h) * (h * w - dz);
+    let bpp = b.b(ts, k, up + sh * bu);
+    let bpm = b.b(ts, k, up - sh * bu);
+    let t3 = (bpp - bpm - bu + bd) / (4.0 * h) * (w * w / 3.0 - h) * w;
+    [b0 * w, t1, t2, t3]
 }

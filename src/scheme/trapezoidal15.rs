@@ -197,8 +197,6 @@ where
         let b = model.diffusion();
         let d = x.len();
         let m = d as f64;
-        let sh = h.sqrt();
-        let ts = t + h / m;
         model.drift(t, x, &mut s.a0);
         s.evals = 1;
         for k in 0..d {
@@ -208,22 +206,8 @@ where
         s.central(model, t, h, x);
         // The b-difference lines, exactly as in Platen 1.5 (diagonal form).
         for k in 0..d {
-            let xk = x[k];
-            let b0 = b.b(t, k, xk);
-            let xs = xk + h * s.a0[k] / m;
-            let up = xs + sh * b0;
-            let dn = xs - sh * b0;
-            let bu = b.b(ts, k, up);
-            let bd = b.b(ts, k, dn);
-            let bs = b.b(ts, k, xs);
-            let wk = dw[k];
-            let t1 = (bu - bd) / (4.0 * sh) * (wk * wk - h);
-            let second = (bu - 2.0 * b0 + bd) + 2.0 * (m - 1.0) * (bs - b0);
-            let t2 = second / (2.0 * h) * (h * wk - dz[k]);
-            let bpp = b.b(ts, k, up + sh * bu);
-            let bpm = b.b(ts, k, up - sh * bu);
-            let t3 = (bpp - bpm - bu + bd) / (4.0 * h) * (wk * wk / 3.0 - h) * wk;
-            s.c[k] += b0 * wk + t1 + t2 + t3;
+            let [bw, t1, t2, t3] = super::platen15::diagonal_noise_terms(b, t, h, m, k, x[k], s.a0[k], dw[k], dz[k]);
+            s.c[k] += bw + t1 + t2 + t3;
         }
         s.implicit(model, t, h, x);
     }

@@ -5,21 +5,23 @@
 //! by its global index ([`crate::brownian::rng::trajectory_key`]) and results are reduced in
 //! index order, so a study gives bit-identical numbers on 1 or 2 threads.
 
+pub mod dt;
 pub mod fit;
 pub mod stability;
 pub mod strong;
 pub mod weak;
 pub mod work_precision;
 
+pub use dt::{DtConfig, DtKind, DtResult, Observable};
 pub use fit::{OrderFit, plan_paths};
 pub use strong::{ReferenceCheck, StrongConfig, StrongPoint, StrongStudy};
 pub use weak::{ExactWeakPoint, WeakConfig, WeakDiffPoint, WeakPoint, WeakStudy};
-pub use work_precision::{Timing, TimingConfig};
+pub use work_precision::{AdaptivePoint, AdaptiveWp, AdaptiveWpConfig, Timing, TimingConfig};
 
-use crate::brownian::{BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
+use crate::brownian::{BridgedTree, BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
 use crate::catalogue::TestProblem;
-use crate::control::ConstantStep;
-use crate::error::Result;
+use crate::control::{ConstantStep, ErrorNorm, PiConfig, PiController, PiCounters};
+use crate::error::{Error, Result};
 use crate::observe::NoObserver;
 use crate::scheme::{self, Scheme, SchemeName};
 use crate::sde::{Diffusion, Sde};
@@ -115,6 +117,208 @@ impl<M: Sde> Runner<M> {
             SolveOptions::default(),
         )
     }
+}
+
+/// How an adaptive run estimates its local error (methods.md §2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Estimator {
+    /// The scheme's embedded estimate if it has one ([`crate::scheme::SchemeMeta::embedded_estimate`]:
+    /// Platen 1.5, SRA1, SRA3), else step doubling.
+    Auto,
+    /// The embedded lower-order companion (E1); an error for schemes without one.
+    Embedded,
+    /// Step doubling (E3), for any scheme.
+    Doubling,
+}
+
+impl Estimator {
+    /// Parse `auto`, `embedded` or `doubling`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim() {
+            "auto" => Ok(Estimator::Auto),
+            "embedded" => Ok(Estimator::Embedded),
+            "doubling" => Ok(Estimator::Doubling),
+            other => Err(Error::Unknown {
+                what: "error estimator",
+                name: other.to_string(),
+                valid: "auto, embedded, doubling".into(),
+            }),
+        }
+    }
+
+    /// Command-line spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Auto => "auto",
+            Estimator::Embedded => "embedded",
+            Estimator::Doubling => "doubling",
+        }
+    }
+
+    /// The estimator `self` resolves to for `scheme` (never `Auto`), or an error if the scheme
+    /// has no embedded estimate and one was asked for.
+    pub fn resolve(self, scheme: SchemeName) -> Result<Estimator> {
+        let has = scheme.meta().embedded_estimate;
+        match self {
+            Estimator::Auto if has => Ok(Estimator::Embedded),
+            Estimator::Auto => Ok(Estimator::Doubling),
+            Estimator::Embedded if !has => Err(Error::invalid(
+                "estimator",
+                "embedded",
+                format!("scheme `{scheme}` has no embedded error estimate (platen15, sra1 and sra3 have one); use `doubling` or `auto`"),
+            )),
+            e => Ok(e),
+        }
+    }
+}
+
+/// Settings of adaptive runs: the tolerance `tol` sets `atol = rtol = tol` on one block
+/// ([`ErrorNorm::tol`]; catalogue states are of order one).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct AdaptiveConfig {
+    /// Error estimator.
+    pub estimator: Estimator,
+    /// PI-controller settings.
+    pub pi: PiConfig,
+    /// Step budget per solve, accepted plus rejected ([`Error::MaxSteps`] beyond it).
+    pub max_steps: u64,
+}
+
+impl Default for AdaptiveConfig {
+    fn default() -> Self {
+        AdaptiveConfig {
+            estimator: Estimator::Auto,
+            pi: PiConfig::default(),
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+/// One adaptive solve's outcome.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct AdaptiveStats {
+    /// The solve loop's counters (drift evaluations include rejected steps and the initial
+    /// step rule).
+    pub solve: SolveStats,
+    /// The controller's counters.
+    pub controller: PiCounters,
+}
+
+/// A reusable adaptive runner for one scheme on one problem: PI control on the chosen error
+/// estimate, on a [`BridgedTree`] (rejections retried on the same path).
+pub struct AdaptiveRunner<M: Sde> {
+    scheme: Box<dyn Scheme<M>>,
+    ctl: PiController,
+    ws: Workspace,
+    cfg: AdaptiveConfig,
+    estimator: Estimator,
+}
+
+impl<M: Sde + 'static> AdaptiveRunner<M> {
+    /// Runner for scheme `name` at tolerance `tol`.
+    pub fn new(model: &M, name: SchemeName, problem: &str, tol: f64, cfg: AdaptiveConfig) -> Result<Self> {
+        let estimator = cfg.estimator.resolve(name)?;
+        let scheme = match estimator {
+            Estimator::Doubling => scheme::build_doubled(model, name, problem)?,
+            _ => scheme::build(model, name, problem)?,
+        };
+        let norm = ErrorNorm::tol(tol)?;
+        norm.check_dim(model.dim())?;
+        Ok(AdaptiveRunner {
+            scheme,
+            ctl: PiController::new(norm, cfg.pi)?,
+            ws: Workspace::for_model(model),
+            cfg,
+            estimator,
+        })
+    }
+
+    /// The estimator in use (`Embedded` or `Doubling`).
+    pub fn estimator(&self) -> Estimator {
+        self.estimator
+    }
+
+    /// Change the tolerance (between runs).
+    pub fn set_tol(&mut self, tol: f64) -> Result<()> {
+        self.ctl = PiController::new(ErrorNorm::tol(tol)?, self.cfg.pi)?;
+        Ok(())
+    }
+
+    /// Solve adaptively on `[0, t_end]` from `x0` on `path`; the final state in `x`.
+    pub fn run(&mut self, model: &M, path: &mut dyn BrownianPath, x0: &[f64], t_end: f64, x: &mut [f64]) -> Result<AdaptiveStats> {
+        x.copy_from_slice(x0);
+        let opts = SolveOptions {
+            max_steps: self.cfg.max_steps,
+            ..SolveOptions::default()
+        };
+        let solve = solve(model, self.scheme.as_mut(), path, &mut self.ctl, &mut NoObserver, &mut self.ws, x, 0.0, t_end, opts)?;
+        Ok(AdaptiveStats {
+            solve,
+            controller: self.ctl.counters(),
+        })
+    }
+}
+
+/// One adaptive trajectory of `problem` with `scheme` at tolerance `tol`, on the exact path
+/// of trajectory `trajectory` of `seed`: the lattice of the tree `spec` (the tree a fixed
+/// study with the same spec uses) refined between nodes by the exact bridge ([`BridgedTree`]).
+pub fn run_adaptive_one<P: TestProblem>(
+    problem: &P,
+    scheme: SchemeName,
+    tol: f64,
+    cfg: AdaptiveConfig,
+    spec: TreeSpec,
+    seed: u64,
+    trajectory: u64,
+) -> Result<(Vec<f64>, AdaptiveStats)> {
+    let info = problem.info();
+    let mut path = BridgedTree::new(spec, trajectory_key(seed, trajectory), &noise_keys(problem))?;
+    let mut runner = AdaptiveRunner::new(problem, scheme, info.name, tol, cfg)?;
+    let x0 = problem.x0();
+    let mut x = x0.clone();
+    let stats = runner.run(problem, &mut path, &x0, info.t_end, &mut x)?;
+    Ok((x, stats))
+}
+
+/// Code generic over the concrete problem type, run on a catalogue problem chosen by name
+/// ([`with_problem`]). The object-safe [`crate::catalogue::Problem`] cannot carry generic
+/// studies, so the adaptive studies dispatch through this visitor.
+pub trait ProblemVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Run on `problem`.
+    fn visit<P: TestProblem>(self, problem: &P) -> Self::Output;
+}
+
+/// Run `v` on the catalogue problem called `name` (the same problems, with the same
+/// parameters, as [`crate::catalogue::all`]; a test checks that the two lists agree).
+pub fn with_problem<V: ProblemVisitor>(name: &str, v: V) -> Result<V::Output> {
+    use crate::catalogue::{drag, dumbbell, gbm, kubo, maxwell, nonlinear, ou, tilted};
+    Ok(match name.trim() {
+        "ou" => v.visit(&ou::Ou::standard()),
+        "stiff-ou" => v.visit(&ou::Ou::stiff()),
+        "ou-beads" => v.visit(&ou::OuBeads::new(4)),
+        "gbm" => v.visit(&gbm::Gbm::strong_set()),
+        "gbm-weak" => v.visit(&gbm::Gbm::weak_set()),
+        "kubo" => v.visit(&kubo::Kubo::standard()),
+        "double-well" => v.visit(&nonlinear::DoubleWell::standard()),
+        "drag-langevin" => v.visit(&drag::DragLangevin::kink()),
+        "drag-stationary" => v.visit(&drag::DragLangevin::stationary()),
+        "maxwell" => v.visit(&maxwell::Maxwell::oscillatory()),
+        "dumbbell" => v.visit(&dumbbell::Dumbbell::standard()),
+        "tilted-drag" => v.visit(&tilted::TiltedDrag::standard()),
+        "tilted-drag-3" => v.visit(&tilted::TiltedDrag::three_beads()),
+        other => {
+            // Names not listed here fall through to the catalogue's own error message.
+            crate::catalogue::problem(other)?;
+            return Err(Error::invalid(
+                "problem",
+                other,
+                "is in the catalogue but not yet wired into the adaptive studies (study::with_problem)",
+            ));
+        }
+    })
 }
 
 /// One trajectory of `problem` with `scheme` and `steps` fixed steps on the exact tree path
