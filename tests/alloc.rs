@@ -2,8 +2,6 @@
 //! `solve` for every scheme on problems of each noise kind (caches, workspace, path and
 //! observer are built before the loop).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use jetsde::brownian::{BrownianTree, TreeSpec, rng::trajectory_key};
 use jetsde::catalogue::{TestProblem, gbm::Gbm, kubo::Kubo, maxwell::Maxwell, tilted::TiltedDrag};
@@ -13,25 +11,9 @@ use jetsde::scheme::{self, SchemeName};
 use jetsde::sde::{Diffusion, Sde};
 use jetsde::solve::{SolveOptions, Workspace, solve};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+// Per-thread count: the test harness's own threads may allocate while the loop runs.
+mod common;
+use common::allocs;
 
 fn check<P: TestProblem>(p: &P) {
     let info = p.info();
@@ -45,9 +27,9 @@ fn check<P: TestProblem>(p: &P) {
         let mut obs = SaveAt::new((1..=4).map(|k| info.t_end * k as f64 / 4.0).collect(), p.dim());
         let mut ctl = ConstantStep::new(info.t_end / n as f64);
         let mut x = p.x0();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocs();
         let st = solve(p, sch.as_mut(), &mut path, &mut ctl, &mut obs, &mut ws, &mut x, 0.0, info.t_end, SolveOptions::default()).unwrap();
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocs();
         assert_eq!(st.accepted, n);
         assert_eq!(obs.saved(), 4, "{s}: the observer saw every requested time");
         assert_eq!(obs.state(3), &x[..], "{s}: the last saved state is the final one");
