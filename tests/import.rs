@@ -12,7 +12,7 @@ use jetsde::jet::run::RunConfig;
 use jetsde::jet::scene::{Scene, StressModel, Until};
 
 fn input(n: u32) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../shared/jetspin/input-{n}/input.dat"))
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/data/jetspin/input-{n}/input.dat"))
 }
 
 fn input_text(n: u32) -> String {
