@@ -118,6 +118,88 @@ struct PathResult {
     check: Option<f64>,
 }
 
+/// What every study that compares schemes with a reference on the same exact Brownian
+/// paths shares (the strong study and the adaptive work–precision study): the reference
+/// (the exact solution if the problem has one, else a fine fixed run with
+/// `reference_factor × n_max` steps, checked against twice as many), and one tree whose
+/// lattice holds every step count, so the same seed gives the same paths in both.
+pub(crate) struct SamePaths {
+    pub(crate) name: &'static str,
+    pub(crate) x0: Vec<f64>,
+    pub(crate) t_end: f64,
+    m: usize,
+    pub(crate) exact: bool,
+    ref_scheme: SchemeName,
+    pub(crate) n_ref: u64,
+    /// Human-readable description of the reference.
+    pub(crate) reference: String,
+    pub(crate) spec: TreeSpec,
+    pub(crate) keys: Vec<u64>,
+}
+
+impl SamePaths {
+    /// For the sorted, deduplicated, non-empty `steps`.
+    pub(crate) fn new<P: TestProblem>(problem: &P, steps: &[u64], reference_scheme: Option<SchemeName>, reference_factor: u64) -> Result<Self> {
+        let info = problem.info();
+        let x0 = problem.x0();
+        let t_end = info.t_end;
+        let m = problem.diffusion().noise_dim();
+        let exact = info.reference == StrongReference::Exact && {
+            let mut tmp = vec![0.0; x0.len()];
+            problem.exact(t_end, &vec![0.0; m], &mut tmp)
+        };
+        let ref_scheme = reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
+        let n_ref = *steps.last().expect("non-empty steps") * reference_factor.max(1);
+        let reference = if exact {
+            "exact solution on the same path".to_string()
+        } else {
+            crate::scheme::build(problem, ref_scheme, info.name)?;
+            format!("{} with {} steps (h = {:e}) on the same path", ref_scheme, n_ref, t_end / n_ref as f64)
+        };
+        let mut counts = steps.to_vec();
+        counts.extend([n_ref, 2 * n_ref]);
+        let spec = TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?;
+        Ok(SamePaths { name: info.name, x0, t_end, m, exact, ref_scheme, n_ref, reference, spec, keys: noise_keys(problem) })
+    }
+
+    /// The reference end state on `path` into `xref`; with `check`, also the fine run at
+    /// `2 n_ref` (into the scratch `x`) and its distance to the reference.
+    pub(crate) fn reference<P: TestProblem>(&self, problem: &P, path: &mut BrownianTree, check: bool, xref: &mut [f64], x: &mut [f64]) -> Result<Option<f64>> {
+        if self.exact {
+            let mut w = vec![0.0; self.m];
+            if self.m > 0 {
+                path.increment(0.0, self.t_end, &mut w, None)?;
+            }
+            problem.exact(self.t_end, &w, xref);
+            return Ok(None);
+        }
+        let mut r = Runner::new(problem, self.ref_scheme, self.name)?;
+        r.run(problem, path, &self.x0, self.t_end, self.n_ref, xref)?;
+        if !check {
+            return Ok(None);
+        }
+        r.run(problem, path, &self.x0, self.t_end, 2 * self.n_ref, x)?;
+        Ok(Some(dist(x, xref)))
+    }
+
+    /// End-state errors `[scheme][level]` of the fixed-step runs on `path` (∞ for a run
+    /// that diverged).
+    pub(crate) fn fixed_errors<P: TestProblem>(&self, problem: &P, path: &mut BrownianTree, schemes: &[SchemeName], steps: &[u64], xref: &[f64], x: &mut [f64]) -> Result<Vec<Vec<f64>>> {
+        let mut errs = vec![vec![0.0; steps.len()]; schemes.len()];
+        for (si, &s) in schemes.iter().enumerate() {
+            let mut r = Runner::new(problem, s, self.name)?;
+            for (k, &n) in steps.iter().enumerate() {
+                errs[si][k] = match r.run(problem, path, &self.x0, self.t_end, n, x) {
+                    Ok(_) => dist(x, xref),
+                    Err(Error::Diverged { .. }) => f64::INFINITY,
+                    Err(e) => return Err(e),
+                };
+            }
+        }
+        Ok(errs)
+    }
+}
+
 /// Run a strong study.
 pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress) -> Result<StrongStudy> {
     let info = problem.info();
@@ -134,26 +216,9 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
     for &s in &cfg.schemes {
         crate::scheme::build(problem, s, info.name)?;
     }
-    let x0 = problem.x0();
-    let t_end = info.t_end;
-    let m = problem.diffusion().noise_dim();
-    let exact = info.reference == StrongReference::Exact && {
-        let mut tmp = vec![0.0; x0.len()];
-        problem.exact(t_end, &vec![0.0; m], &mut tmp)
-    };
-    let ref_scheme = cfg.reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
-    let n_max = *steps.last().expect("two steps");
-    let n_ref = n_max * cfg.reference_factor.max(1);
-    let reference = if exact {
-        "exact solution on the same path".to_string()
-    } else {
-        crate::scheme::build(problem, ref_scheme, info.name)?;
-        format!("{} with {} steps (h = {:e}) on the same path", ref_scheme, n_ref, t_end / n_ref as f64)
-    };
-    let mut counts = steps.clone();
-    counts.extend([n_ref, 2 * n_ref]);
-    let spec = TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?;
-    let keys = noise_keys(problem);
+    let sp = SamePaths::new(problem, &steps, cfg.reference_scheme, cfg.reference_factor)?;
+    let (x0, t_end, spec) = (sp.x0.clone(), sp.t_end, sp.spec);
+    let reference = sp.reference.clone();
     let nlev = steps.len();
     let ns = cfg.schemes.len();
 
@@ -161,35 +226,10 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
     let results: Vec<Result<PathResult>> = (0..cfg.paths)
         .into_par_iter()
         .map(|p| {
-            let mut path = BrownianTree::new(spec, trajectory_key(cfg.seed, p as u64), &keys)?;
-            let mut xref = vec![0.0; x0.len()];
-            let mut x = vec![0.0; x0.len()];
-            let mut check = None;
-            if exact {
-                let mut w = vec![0.0; m];
-                if m > 0 {
-                    path.increment(0.0, t_end, &mut w, None)?;
-                }
-                problem.exact(t_end, &w, &mut xref);
-            } else {
-                let mut r = Runner::new(problem, ref_scheme, info.name)?;
-                r.run(problem, &mut path, &x0, t_end, n_ref, &mut xref)?;
-                if p < cfg.reference_check_paths {
-                    r.run(problem, &mut path, &x0, t_end, 2 * n_ref, &mut x)?;
-                    check = Some(dist(&x, &xref));
-                }
-            }
-            let mut errs = vec![vec![0.0; nlev]; ns];
-            for (si, &s) in cfg.schemes.iter().enumerate() {
-                let mut r = Runner::new(problem, s, info.name)?;
-                for (k, &n) in steps.iter().enumerate() {
-                    errs[si][k] = match r.run(problem, &mut path, &x0, t_end, n, &mut x) {
-                        Ok(_) => dist(&x, &xref),
-                        Err(Error::Diverged { .. }) => f64::INFINITY,
-                        Err(e) => return Err(e),
-                    };
-                }
-            }
+            let mut path = BrownianTree::new(spec, trajectory_key(cfg.seed, p as u64), &sp.keys)?;
+            let (mut x, mut xref) = (vec![0.0; x0.len()], vec![0.0; x0.len()]);
+            let check = sp.reference(problem, &mut path, p < cfg.reference_check_paths, &mut xref, &mut x)?;
+            let errs = sp.fixed_errors(problem, &mut path, &cfg.schemes, &steps, &xref, &mut x)?;
             progress.inc(1);
             Ok(PathResult { errs, check })
         })
@@ -243,7 +283,7 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
         ));
         points.extend(pts);
     }
-    let reference_check = if exact {
+    let reference_check = if sp.exact {
         None
     } else {
         let diffs: Vec<f64> = results.iter().filter_map(|r| r.check).collect();

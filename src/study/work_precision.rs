@@ -13,12 +13,12 @@
 use std::time::Instant;
 
 use super::fit::{self, OrderFit, percentile};
-use super::{AdaptiveConfig, AdaptiveRunner, AdaptiveStats, Progress, ReferenceCheck, Runner, StrongPoint, default_reference, dist, mean_se, noise_keys};
-use crate::brownian::{BridgedTree, BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
-use crate::catalogue::{ProblemInfo, StrongReference, TestProblem};
+use super::strong::SamePaths;
+use super::{AdaptiveConfig, AdaptiveRunner, AdaptiveStats, Progress, ReferenceCheck, Runner, StrongPoint, dist, mean_se, noise_keys};
+use crate::brownian::{BridgedTree, BrownianTree, TreeSpec, rng::trajectory_key};
+use crate::catalogue::{ProblemInfo, TestProblem};
 use crate::error::{Error, Result};
 use crate::scheme::SchemeName;
-use crate::sde::Diffusion;
 
 /// Configuration of the timed runs.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -264,63 +264,23 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
         cfg.adaptive.estimator.resolve(s)?;
     }
     cfg.adaptive.pi.validate()?;
-    let x0 = problem.x0();
-    let t_end = info.t_end;
-    let m = problem.diffusion().noise_dim();
-    let exact = info.reference == StrongReference::Exact && {
-        let mut tmp = vec![0.0; x0.len()];
-        problem.exact(t_end, &vec![0.0; m], &mut tmp)
-    };
-    let ref_scheme = cfg.reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
-    let n_ref = *steps.last().expect("non-empty") * cfg.reference_factor.max(1);
-    let reference = if exact {
-        "exact solution on the same path".to_string()
-    } else {
-        crate::scheme::build(problem, ref_scheme, info.name)?;
-        format!("{} with {} steps (h = {:e}) on the same path", ref_scheme, n_ref, t_end / n_ref as f64)
-    };
-    // The strong study's tree: the same counts give the same lattice and the same paths.
-    let mut counts = steps.clone();
-    counts.extend([n_ref, 2 * n_ref]);
-    let spec = TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?;
-    let keys = noise_keys(problem);
-    let (ns, nl, nt) = (cfg.schemes.len(), steps.len(), cfg.tols.len());
+    // The strong study's reference and tree: the same counts give the same lattice and the
+    // same paths.
+    let sp = SamePaths::new(problem, &steps, cfg.reference_scheme, cfg.reference_factor)?;
+    let (x0, t_end, spec, keys) = (sp.x0.clone(), sp.t_end, sp.spec, &sp.keys);
+    let reference = sp.reference.clone();
+    let (ns, nt) = (cfg.schemes.len(), cfg.tols.len());
 
     progress.phase(cfg.paths as u64, format!("adaptive {}", info.name));
     let results: Vec<Result<PathOut>> = (0..cfg.paths)
         .into_par_iter()
         .map(|p| {
             let key = trajectory_key(cfg.seed, p as u64);
-            let mut path = BrownianTree::new(spec, key, &keys)?;
-            let mut xref = vec![0.0; x0.len()];
-            let mut x = vec![0.0; x0.len()];
-            let mut check = None;
-            if exact {
-                let mut w = vec![0.0; m];
-                if m > 0 {
-                    path.increment(0.0, t_end, &mut w, None)?;
-                }
-                problem.exact(t_end, &w, &mut xref);
-            } else {
-                let mut r = Runner::new(problem, ref_scheme, info.name)?;
-                r.run(problem, &mut path, &x0, t_end, n_ref, &mut xref)?;
-                if p < cfg.reference_check_paths {
-                    r.run(problem, &mut path, &x0, t_end, 2 * n_ref, &mut x)?;
-                    check = Some(dist(&x, &xref));
-                }
-            }
-            let mut fixed = vec![vec![0.0; nl]; ns];
-            for (si, &s) in cfg.schemes.iter().enumerate() {
-                let mut r = Runner::new(problem, s, info.name)?;
-                for (k, &n) in steps.iter().enumerate() {
-                    fixed[si][k] = match r.run(problem, &mut path, &x0, t_end, n, &mut x) {
-                        Ok(_) => dist(&x, &xref),
-                        Err(Error::Diverged { .. }) => f64::INFINITY,
-                        Err(e) => return Err(e),
-                    };
-                }
-            }
-            let mut bpath = BridgedTree::new(spec, key, &keys)?;
+            let mut path = BrownianTree::new(spec, key, keys)?;
+            let (mut x, mut xref) = (vec![0.0; x0.len()], vec![0.0; x0.len()]);
+            let check = sp.reference(problem, &mut path, p < cfg.reference_check_paths, &mut xref, &mut x)?;
+            let fixed = sp.fixed_errors(problem, &mut path, &cfg.schemes, &steps, &xref, &mut x)?;
+            let mut bpath = BridgedTree::new(spec, key, keys)?;
             let mut adaptive = vec![Vec::with_capacity(nt); ns];
             for (si, &s) in cfg.schemes.iter().enumerate() {
                 let mut r = AdaptiveRunner::new(problem, s, info.name, cfg.tols[0], cfg.adaptive)?;
@@ -442,7 +402,7 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
         });
         adaptive.extend(pts);
     }
-    let reference_check = if exact {
+    let reference_check = if sp.exact {
         None
     } else {
         let diffs: Vec<f64> = results.iter().filter_map(|r| r.check).collect();
