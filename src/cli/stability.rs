@@ -189,24 +189,6 @@ fn boundary_summary(ms: &[MsPoint]) -> Vec<serde_json::Value> {
         .collect()
 }
 
-fn colour(i: usize) -> RGBColor {
-    const C: [RGBColor; 13] = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(23, 190, 207),
-        RGBColor(188, 189, 34),
-        RGBColor(0, 0, 0),
-        RGBColor(120, 120, 120),
-        RGBColor(0, 90, 50),
-        RGBColor(100, 0, 140),
-    ];
-    C[i % C.len()]
-}
 
 /// Grid spacing of sorted distinct values (1 if there is one value).
 fn spacing(v: &mut Vec<f64>) -> f64 {
@@ -363,7 +345,7 @@ fn plot_ou(path: &Path, schemes: &[SchemeName], pts: &[OuVariancePoint]) -> Resu
         .map_err(|e| err(e.to_string()))?;
     let inside = |y: f64| y.is_finite() && y >= ymin && y <= ymax;
     for (i, s) in schemes.iter().enumerate() {
-        let c = colour(i);
+        let c = crate::plot::palette(i);
         let label = s.to_string();
         // Closed form on a fine log grid, split where it leaves the range or the scheme is unstable.
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];

@@ -687,9 +687,8 @@ impl Observations {
                 let means: Vec<f64> = self.trajectory_means.iter().map(|v| v[i]).filter(|v| v.is_finite()).collect();
                 let nt = means.len();
                 let (mean, se) = if nt > 0 {
-                    let mean = means.iter().sum::<f64>() / nt as f64;
-                    let se = if nt > 1 { (means.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (nt - 1) as f64 / nt as f64).sqrt() } else { f64::NAN };
-                    (mean, se)
+                    let s = super::run::mean_sd(&means);
+                    (s.mean, s.se)
                 } else {
                     (m.mean_or_nan(), f64::NAN)
                 };

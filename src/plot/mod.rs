@@ -40,8 +40,9 @@ pub struct LogLog {
     pub slopes: Vec<RefSlope>,
 }
 
+/// Series colour `i`: 13 distinct colours (one per registered scheme), then repeating.
 pub(crate) fn palette(i: usize) -> RGBColor {
-    const C: [RGBColor; 8] = [
+    const C: [RGBColor; 13] = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
@@ -50,6 +51,11 @@ pub(crate) fn palette(i: usize) -> RGBColor {
         RGBColor(140, 86, 75),
         RGBColor(227, 119, 194),
         RGBColor(23, 190, 207),
+        RGBColor(188, 189, 34),
+        RGBColor(0, 0, 0),
+        RGBColor(120, 120, 120),
+        RGBColor(0, 90, 50),
+        RGBColor(100, 0, 140),
     ];
     C[i % C.len()]
 }
