@@ -7,7 +7,7 @@ use super::tree::{BrownianTree, TreeSpec};
 use super::{BrownianPath, chen_append};
 use crate::error::{Error, Result};
 
-const STORE_TAG: u64 = 0x5354_4f52_45; // "STORE"
+const STORE_TAG: u64 = 0x0053_544F_5245; // "STORE"
 
 /// Where a time lies on the tree's lattice.
 #[derive(Debug, Clone, Copy, PartialEq)]

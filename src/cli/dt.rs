@@ -439,10 +439,8 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
     for f in &r.calibration {
         println!("  {:<10} calibration: error ∝ tol^{:.3} (95% CI [{:.3}, {:.3}])", f.scheme, f.order, f.ci_low, f.ci_high);
     }
-    if let Some(rc) = &r.reference_check {
-        if !rc.passed {
-            eprintln!("warning: reference check failed: {:e} is not below a tenth of the smallest error {:e}", rc.difference, rc.min_error);
-        }
+    if let Some(rc) = r.reference_check.as_ref().filter(|rc| !rc.passed) {
+        eprintln!("warning: reference check failed: {:e} is not below a tenth of the smallest error {:e}", rc.difference, rc.min_error);
     }
     println!("wrote {} and {}", out.join("work_precision.csv").display(), out.join("work_precision_adaptive.csv").display());
     Ok(())

@@ -507,20 +507,41 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
 
     // 1. Ladder, extended by octaves until some level meets E.
     let mut ladder: Vec<u64> = (0..cfg.octaves).map(|k| cfg.n_start << k).take_while(|&n| n <= cfg.n_max).collect();
+    // The finest level of the previous ladder, kept so that the bracket can straddle two
+    // ladders. (Ladders of powers of two share their tree's nodes, so an extension runs on the
+    // same paths; only its reference is finer.)
+    let mut carried: Option<DtLevel> = None;
     let bracket = loop {
         progress.phase(ladder.len() as u64, format!("dt ladder up to n = {}", ladder.last().copied().unwrap_or(0)));
         let s1 = Session::new(problem, cfg, &ladder, cfg.seed, &mut reference)?;
-        let mut lv = Vec::new();
+        let mut lv: Vec<DtLevel> = carried.take().into_iter().collect();
         for &n in &ladder {
-            lv.push(s1.fixed(n, 1)?);
+            let l = s1.fixed(n, 1)?;
+            levels.push(l.clone());
+            lv.push(l);
             progress.inc(1);
         }
         let safe = first_safe(&lv);
         let finest = ladder.last().copied().unwrap_or(1);
         let check = s1.check;
-        levels.extend(lv.iter().cloned());
         if let Some(k) = safe {
             break (k, lv, s1, check);
+        }
+        // A weak error's CI upper end is at least its Monte-Carlo half-width, which finer
+        // steps do not shrink: if that alone exceeds E, refining cannot help.
+        let last = lv.last().expect("non-empty ladder");
+        let half = last.ci_high - last.error;
+        if cfg.kind == DtKind::Weak && half > cfg.tol {
+            let need = (cfg.paths as f64 * (half / (0.5 * cfg.tol)).powi(2)).ceil();
+            return Err(Error::invalid(
+                "--tol",
+                cfg.tol,
+                format!(
+                    "the Monte-Carlo 95 % half-width of `{}` is {half:e} at {} paths, above the target, so no step can meet it; \
+                     about {need:.0} paths would leave half the target for the bias (--paths), or raise the target",
+                    last.target, cfg.paths
+                ),
+            ));
         }
         if finest >= cfg.n_max {
             let f = lv.last().expect("non-empty ladder");
@@ -540,8 +561,7 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
             ));
         }
         ladder = (1..=4).map(|k| finest << k).take_while(|&n| n <= cfg.n_max).collect();
-        // Keep the finest old level so that the bracket can straddle the two ladders.
-        ladder.insert(0, finest);
+        carried = lv.pop();
     };
     let (k, lv, s1, check1) = bracket;
     let mut rec = lv[k].clone();
