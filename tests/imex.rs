@@ -45,7 +45,7 @@ fn scene(name: &str) -> Scene {
 }
 
 fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64) -> RunConfig {
-    RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until }
+    RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until, ..Default::default() }
 }
 
 fn imex(theta: f64, solver: ImexSolver) -> JetScheme {

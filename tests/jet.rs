@@ -12,7 +12,7 @@ fn scene(name: &str) -> Scene {
 }
 
 fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64) -> RunConfig {
-    RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until }
+    RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until, ..Default::default() }
 }
 
 /// The circumcircle curvature of three points on a circle of radius R is 1/R, pointing to the
@@ -176,7 +176,7 @@ fn meaningless_scene_parts_are_errors() {
 #[test]
 fn ensemble_first_hits_are_thread_independent() {
     let sc = scene("paper-case-1.toml");
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 317, trajectory: 0, print_every: 1e-3 };
+    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let mut got = Vec::new();
     for threads in [1, 2] {
         let dir = std::env::temp_dir().join(format!("jetsde-ens-{}-{threads}", std::process::id()));

@@ -445,3 +445,30 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
     println!("wrote {} and {}", out.join("work_precision.csv").display(), out.join("work_precision_adaptive.csv").display());
     Ok(())
 }
+
+// ---------------------------------------------------------------------------------------------
+// Stepping options of `jetsde run` and `jetsde ensemble` (the jet's Brownian path and, later,
+// adaptive steps)
+// ---------------------------------------------------------------------------------------------
+
+/// How a jet run steps and draws its noise (flattened into `run` and `ensemble`).
+#[derive(Debug, Clone, clap::Args)]
+pub(super) struct JetStepArgs {
+    /// Brownian path: grid (one random cell per step, the default), or tree (an exact
+    /// Brownian tree with lattice cell --tree-cell: runs at any Δt of one seed, and adaptive
+    /// runs, see the same path).
+    #[arg(long, default_value = "grid")]
+    path: String,
+    /// Lattice cell of the tree path in seconds (fixed steps that are whole multiples of it
+    /// are answered by the tree directly; any other interval by its exact bridge).
+    #[arg(long, default_value_t = 1e-9)]
+    tree_cell: f64,
+}
+
+impl JetStepArgs {
+    /// Apply the options to `cfg`.
+    pub(super) fn apply(&self, cfg: &mut crate::jet::run::RunConfig) -> Result<()> {
+        cfg.path = crate::jet::run::JetPath::parse(&self.path, self.tree_cell)?;
+        Ok(())
+    }
+}

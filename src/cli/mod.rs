@@ -94,6 +94,8 @@ enum Command {
         /// Time-series interval in seconds.
         #[arg(long, default_value_t = 1e-4)]
         print_every: f64,
+        #[command(flatten)]
+        stepping: dt::JetStepArgs,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -283,8 +285,8 @@ pub fn main() -> std::process::ExitCode {
         Some(Command::WorkPrecision(a)) => work_precision(&a),
         Some(Command::Dt(a)) => dt::run(&a),
         Some(Command::Stability(a)) => stability::run(&a),
-        Some(Command::Run { scene, scheme, dt, until, seed, print_every, out }) => {
-            run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &out)
+        Some(Command::Run { scene, scheme, dt, until, seed, print_every, stepping, out }) => {
+            run_scene(&scene, scheme.as_deref(), dt, until.as_deref(), seed, print_every, &stepping, &out)
         }
         Some(Command::Scene { action: SceneCmd::Show { scene } }) => scene_show(&scene),
         Some(Command::ImportJetspin { input, out, conventions, name, drop_unsupported }) => {
@@ -592,12 +594,14 @@ fn run_scene(
     until: Option<&str>,
     seed: Option<u64>,
     print_every: f64,
+    stepping: &dt::JetStepArgs,
     out: &Path,
 ) -> Result<()> {
     use crate::jet::{run, scene::Scene};
     let start = Instant::now();
     let sc = Scene::load(scene)?;
     let mut cfg = run::RunConfig::from_scene(&sc, scheme, dt, until, seed)?;
+    stepping.apply(&mut cfg)?;
     if !(print_every > 0.0) {
         return Err(Error::invalid("--print-every", print_every, "must be a positive time in seconds"));
     }
@@ -619,6 +623,7 @@ fn run_scene(
         "scheme": cfg.scheme.to_string(),
         "dt": cfg.dt,
         "seed": cfg.seed,
+        "path": cfg.path,
         "nozzle_phase_rad": res.phase,
         "run": report::run_facts(start.elapsed().as_secs_f64()),
     });

@@ -18,7 +18,7 @@ use super::model::JetModel;
 use super::observables::{Late, Observations, Stationary};
 use super::params::LaunchVelocity;
 use super::scene::{Scene, Until};
-use crate::brownian::{BrownianPath, GridPath, rng::trajectory_key};
+use crate::brownian::{BridgedTree, BrownianPath, GridPath, TreeSpec, rng::trajectory_key};
 use crate::error::{Error, Result};
 use crate::report::{CsvOut, num};
 use crate::scheme::{self, Scheme, SchemeName, Theta};
@@ -126,7 +126,106 @@ pub enum Stop {
     Time(f64),
 }
 
+/// Which Brownian path a run draws its noise from.
+///
+/// Both are keyed the same way: per trajectory by [`trajectory_key`]`(seed, trajectory)` and
+/// per Wiener component by the permanent id [`Sde::noise_key`] (`3·bead id + axis`), so a bead
+/// keeps its noise whatever the bead set and whenever it was created (methods.md §2.4, §5.5).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum JetPath {
+    /// A [`GridPath`] with one cell per step (the default; fast). Each cell's `(ΔW, H)` is
+    /// drawn directly, so runs at different Δt see *different* Brownian paths.
+    #[default]
+    Grid,
+    /// An exact Brownian tree ([`BridgedTree`] over a [`crate::brownian::BrownianTree`]) whose
+    /// lattice has cell `cell` (s): root intervals of `cell·2^TREE_DEPTH` from `t = 0`,
+    /// refined dyadically [`TREE_DEPTH`] levels. Every run with the same `cell`, seed and
+    /// trajectory sees **one Brownian path**, whatever its Δt, end time or step sequence:
+    /// a fixed step that is a whole number of cells is answered by the tree (Chen
+    /// composition of its nodes); any other interval — off-lattice fixed steps, adaptive steps,
+    /// retries of rejected steps, steps cut at an event — by the exact `(W, ∫W)` bridge
+    /// between revealed points of the same path. Use it for strong-error comparisons: runs at
+    /// several Δt (and adaptive runs) of one seed then converge to each other.
+    ///
+    /// From library code: `RunConfig { path: JetPath::Tree { cell: 1e-9 }, ..cfg }`, or
+    /// [`JetPath::tree_for`] for the coarsest cell on which a set of steps lands.
+    Tree {
+        /// Lattice cell (s); fixed steps that are whole multiples of it stay on the lattice.
+        cell: f64,
+    },
+}
+
+/// Dyadic levels below each root of a [`JetPath::Tree`]: a root spans `2^16` cells (so the
+/// root length, and with it every node's value, depends on the cell alone).
+pub const TREE_DEPTH: u32 = 16;
+
+impl JetPath {
+    /// The largest cell `Δt_min/2^k` (`k ≥ 0`) of which every step in `dts` is a whole
+    /// multiple (to 1e-9 relative), or an error naming the step that fits no dyadic refinement
+    /// of the smallest one (e.g. `1e-7` and `3e-8`; use steps related by powers of two, or
+    /// give the cell yourself).
+    pub fn tree_for(dts: &[f64]) -> Result<Self> {
+        let min = dts.iter().copied().fold(f64::INFINITY, f64::min);
+        if !(min > 0.0 && min.is_finite()) {
+            return Err(Error::invalid("steps", format!("{dts:?}"), "need positive finite time steps"));
+        }
+        for k in 0..=20 {
+            let cell = min / (1u64 << k) as f64;
+            if dts.iter().all(|&d| {
+                let r = d / cell;
+                (r - r.round()).abs() <= 1e-9 * r
+            }) {
+                return Ok(JetPath::Tree { cell });
+            }
+        }
+        Err(Error::invalid("steps", format!("{dts:?}"), "are not all whole multiples of a dyadic fraction min(dt)/2^k (k ≤ 20); give the tree cell explicitly"))
+    }
+
+    /// Parse the command-line spelling: `grid`, or `tree` with the cell `cell`.
+    pub fn parse(s: &str, cell: f64) -> Result<Self> {
+        match s.trim() {
+            "grid" => Ok(JetPath::Grid),
+            "tree" => {
+                if !(cell > 0.0 && cell.is_finite()) {
+                    return Err(Error::invalid("--tree-cell", cell, "must be a positive lattice cell in seconds, e.g. 1e-9"));
+                }
+                Ok(JetPath::Tree { cell })
+            }
+            other => Err(Error::invalid("--path", other, "valid: grid (one random cell per step, the default), tree (an exact Brownian tree shared by every Δt)")),
+        }
+    }
+
+    /// Build the path for a run to `end` (s) with the component `keys`.
+    fn build(&self, dt: f64, end: f64, tkey: u64, keys: &[u64]) -> Result<Box<dyn BrownianPath>> {
+        Ok(match *self {
+            JetPath::Grid => Box::new(GridPath::new(0.0, dt, tkey, keys)?),
+            JetPath::Tree { cell } => Box::new(BridgedTree::new(tree_spec(cell, end)?, tkey, keys)?),
+        })
+    }
+}
+
+/// The [`TreeSpec`] of a [`JetPath::Tree`] with lattice cell `cell` covering `[0, end]`: roots
+/// of length `cell·2^TREE_DEPTH` from 0, as many as cover `end`. Two specs with the same cell
+/// have the same roots (a root's values depend on its index and length only), so they answer
+/// every common interval identically.
+pub fn tree_spec(cell: f64, end: f64) -> Result<TreeSpec> {
+    if !(cell > 0.0 && cell.is_finite()) {
+        return Err(Error::invalid("tree cell", cell, "must be a positive finite time in seconds"));
+    }
+    let root = cell * (1u64 << TREE_DEPTH) as f64;
+    let roots = ((end / root) * (1.0 + 1e-12)).ceil().max(1.0);
+    if roots > (1u64 << 26) as f64 {
+        return Err(Error::invalid("tree cell", cell, format!("is too fine for a run to {end} s (more than 2^42 lattice cells); use a coarser cell")));
+    }
+    let roots = roots as u64;
+    Ok(TreeSpec { t0: 0.0, t1: roots as f64 * root, roots, depth: TREE_DEPTH })
+}
+
 /// Run options.
+///
+/// Construct with [`RunConfig::from_scene`], or as a literal ending in
+/// `..RunConfig::default()` so that later options keep their defaults.
 #[derive(Debug, Clone)]
 pub struct RunConfig {
     /// Scheme.
@@ -141,6 +240,25 @@ pub struct RunConfig {
     pub trajectory: u64,
     /// Time-series output interval (s); JETSPIN's `print time`.
     pub print_every: f64,
+    /// The Brownian path ([`JetPath::Grid`] by default; [`JetPath::Tree`] for one path
+    /// shared by every Δt).
+    pub path: JetPath,
+}
+
+/// Legacy JETSPIN scheme at 1e-8 s to the first hit (1 s safety limit), seed 1, trajectory 0,
+/// output every 1e-4 s, grid path: the values [`RunConfig::from_scene`] falls back to.
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            scheme: JetScheme::Legacy,
+            dt: 1e-8,
+            stop: Stop::FirstHit { max_time: 1.0 },
+            seed: 1,
+            trajectory: 0,
+            print_every: 1e-4,
+            path: JetPath::Grid,
+        }
+    }
 }
 
 impl RunConfig {
@@ -169,6 +287,7 @@ impl RunConfig {
             seed: seed.or(run.map(|r| r.seed)).unwrap_or(1),
             trajectory: 0,
             print_every: 1e-4,
+            path: JetPath::Grid,
         })
     }
 }
@@ -398,12 +517,23 @@ pub const SERIES_HEADER: &[&str] = &[
 /// if given, and the late observables and snapshots the scene's `[outputs]` asks for.
 /// `progress` receives the simulated time.
 pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<RunResult> {
-    run_inner(scene, cfg, out, progress, &|_, _| Ok(())).map(|r| r.0)
+    run_inner(scene, cfg, out, progress, &|_, _| Ok(()), None).map(|r| r.0)
 }
 
 /// [`run`] without output, returning the final model (bead set) and state as well.
 pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64>)> {
-    run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(())).map(|r| (r.1, r.2))
+    run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(()), None).map(|r| (r.1, r.2))
+}
+
+/// A per-step check for [`run_guarded`]: `(model, t0, t1, x0, x1)` after each step from `x0`
+/// at `t0` to `x1` at `t1`, before the finiteness check and the events (so `x0`, `x1` and the
+/// model share one bead set); an error stops the run with that error.
+pub type StepCheck<'a> = dyn FnMut(&JetModel, f64, f64, &[f64], &[f64]) -> Result<()> + 'a;
+
+/// [`run`] without output, calling `check` after every step ([`StepCheck`]);
+/// [`super::diagnose::Guard`] is the stability guard of the extreme-case suite.
+pub fn run_guarded(scene: &Scene, cfg: &RunConfig, check: &mut StepCheck<'_>) -> Result<RunResult> {
+    run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(()), Some(check)).map(|r| r.0)
 }
 
 fn run_inner(
@@ -412,6 +542,7 @@ fn run_inner(
     out: Option<&Path>,
     progress: &dyn Fn(f64),
     on_hit: &dyn Fn(&FirstHit, f64) -> Result<()>,
+    mut check: Option<&mut StepCheck<'_>>,
 ) -> Result<(RunResult, JetModel, Vec<f64>)> {
     let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed, cfg.trajectory)?;
     let phase = model.nozzle.phase;
@@ -432,9 +563,13 @@ fn run_inner(
         Some(dir) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
         None => None,
     };
+    let end = match cfg.stop {
+        Stop::FirstHit { max_time } => max_time,
+        Stop::Time(t) => t,
+    };
     let tkey = trajectory_key(cfg.seed, cfg.trajectory);
     let keys = |m: &JetModel| (0..m.diffusion().noise_dim()).map(|j| m.noise_key(j)).collect::<Vec<u64>>();
-    let mut path = GridPath::new(0.0, cfg.dt, tkey, &keys(&model))?;
+    let mut path = cfg.path.build(cfg.dt, end, tkey, &keys(&model))?;
     let mut sch = cfg.scheme.build(&model)?;
     let mut dw = vec![0.0; model.diffusion().noise_dim()];
     let mut dz = dw.clone();
@@ -447,10 +582,6 @@ fn run_inner(
     let (mut acc_lambda, mut acc_vn, mut acc_n) = (0.0, 0.0, 0u64);
     let (mut acc_vc, mut acc_rc, mut removed) = (0.0, 0.0, 0u64);
     let mut last_vn = model.material.nozzle_velocity.abs();
-    let end = match cfg.stop {
-        Stop::FirstHit { max_time } => max_time,
-        Stop::Time(t) => t,
-    };
     let total_steps = (end / cfg.dt).round() as u64;
     let mut t = 0.0;
     let mut frame = 0u64;
@@ -475,6 +606,9 @@ fn run_inner(
             sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
             if let Some(e) = sch.take_failure() {
                 return Err(e);
+            }
+            if let Some(c) = check.as_mut() {
+                c(&model, t, t1, &x_prev, &x)?;
             }
             evals += sch.drift_evals_per_step() as u64;
             if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -688,7 +822,7 @@ pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, p
                 w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x)])?;
                 w.flush()
             };
-            let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit)?;
+            let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit, None)?;
             if let (Some(w), Some(s)) = (&stat_csv, &r.stationary) {
                 let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
                 w.row([i.to_string(), num(s.theta_full_deg.mean_or_nan()), num(s.theta_paper_deg.mean_or_nan()), num(s.lambda.mean_or_nan()), num(s.tortuosity.mean_or_nan()), s.lambda.n.to_string()])?;
