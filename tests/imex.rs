@@ -865,14 +865,17 @@ fn baoab_j_runs_on_case_two() {
     let baoab = JetScheme::Generic(SchemeName::BaoabJ);
     let (m, mut x) = JetModel::with_beads(&sc, 1, 0, 10).unwrap();
     let mut s = jetsde::scheme::build(&m, SchemeName::BaoabJ, "case II").unwrap();
-    let dw = increments(&m, 1e-6, 1);
-    let evals: Vec<usize> = (0..4)
+    let dw = increments(&m, 1e-7, 1);
+    // Step times as a run loop makes them, t_n = n h: `t_n + h` and `t_{n+1}` differ in the
+    // last bit on about a third of the steps at h = 1e-7, which must not defeat the FSAL reuse.
+    let evals: Vec<usize> = (0..300)
         .map(|i| {
-            s.step(&m, i as f64 * 1e-6, 1e-6, &mut x, &dw, &[]);
+            s.step(&m, i as f64 * 1e-7, 1e-7, &mut x, &dw, &[]);
             s.drift_evals_per_step()
         })
         .collect();
-    assert_eq!(evals, [2, 1, 1, 1]);
+    assert_eq!(evals[0], 2);
+    assert!(evals[1..].iter().all(|&e| e == 1), "evaluations per step {evals:?}");
     for dt in [1e-5, 1e-6] {
         let r = finite_run(&sc, baoab, dt, 0.02, 3);
         eprintln!("case II baoab-j, h = {dt:e}: n = {}, λ = {:.3} m, t_first = {:?}, {} evaluations in {} steps", r.last.n, r.last.lambda, r.first_hit.map(|f| f.t_first), r.drift_evals, r.steps);

@@ -123,8 +123,13 @@ where
         };
         self.evals = 0;
         // FSAL: a_B at the start equals the closing value of the previous step when this step
-        // continues it (same time, same state: no rejection or restart in between).
-        if !(self.fsal && t == self.t_end && x == &self.x_end[..]) {
+        // continues it (same time, same state: no rejection or restart in between). The time
+        // test allows a few ulps: a caller's `t_{n+1} = (n+1)h` and our `t_n + h` differ in
+        // the last bit on about a third of the steps, and the state equality already pins the
+        // continuation (the conservative force's explicit time dependence — the nozzle point —
+        // moves by ~ulp·ω over such a difference).
+        let same_time = (t - self.t_end).abs() <= 8.0 * f64::EPSILON * t.abs().max(h);
+        if !(self.fsal && same_time && x == &self.x_end[..]) {
             k.conservative(t, x, &mut self.acc);
             self.evals += 1;
         }
