@@ -13,6 +13,7 @@
 //! ```
 
 mod common;
+mod extreme;
 mod strong_orders;
 mod weak_orders;
 mod work_precision;
@@ -53,12 +54,18 @@ const EXPERIMENTS: &[Experiment] = &[
         compute: work_precision::compute,
         plot: work_precision::plot,
     },
+    Experiment {
+        name: "extreme",
+        about: "extreme-case suite: every jet scheme x every scene of experiments/scenes/extreme, stable or diagnosed",
+        compute: extreme::compute,
+        plot: extreme::plot,
+    },
 ];
 
 /// Regenerate the paper's data (paper/data/*.csv, *.json) and figures (paper/figures/*.svg).
 ///
 /// Default: the quick tier of every experiment. Experiments: strong_orders, weak_orders,
-/// work_precision.
+/// work_precision, extreme.
 #[derive(Debug, Parser)]
 #[command(name = "experiments", about, long_about)]
 struct Args {

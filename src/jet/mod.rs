@@ -5,6 +5,7 @@
 //! kernel ([`coulomb`]) are in place; the drift, the events and the legacy scheme follow.
 
 pub mod coulomb;
+pub mod diagnose;
 pub mod export;
 pub mod imex;
 pub mod import;
