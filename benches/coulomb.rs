@@ -104,7 +104,7 @@ fn bench(c: &mut Criterion) {
                 ("lanes".to_string(), Coulomb::new(law, Kernel::Lanes)),
                 ("sym-lanes".to_string(), reserved(Coulomb::new(law, Kernel::SymmetricLanes), n)),
             ];
-            for p in [SimdPath::Avx512, SimdPath::Avx2] {
+            for p in SimdPath::ALL {
                 if let Ok(k) = Coulomb::with_simd_path(law, p) {
                     kernels.push((format!("simd-{}", p.name()), k));
                 }

@@ -104,7 +104,7 @@ fn kernels(law: CoulombLaw) -> Vec<(String, Coulomb)> {
         ("sym-lanes".to_string(), Coulomb::new(law, Kernel::SymmetricLanes)),
         ("sym(best)".to_string(), Coulomb::new(law, Kernel::Symmetric)),
     ];
-    for p in [SimdPath::Avx512, SimdPath::Avx2] {
+    for p in SimdPath::ALL {
         if let Ok(k) = Coulomb::with_simd_path(law, p) {
             v.push((format!("simd({})", p.name()), k));
         }
@@ -157,8 +157,12 @@ fn kernel_best_is_symmetric_on_the_best_simd_path() {
     assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::Simd).simd_path(), has);
     assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::Lanes).simd_path(), None);
     assert_eq!(Coulomb::new(CoulombLaw::Softened, Kernel::SymmetricLanes).simd_path(), None);
+    // The 1/R² symmetric kernel takes the rsqrt form of AVX2 (faster there), nothing else does.
+    let inv_sym = Coulomb::new(CoulombLaw::InverseSquare, Kernel::Symmetric).simd_path();
+    assert_eq!(inv_sym, if has == Some(SimdPath::Avx2) { Some(SimdPath::Avx2Rsqrt) } else { has });
+    assert_eq!(Coulomb::new(CoulombLaw::InverseSquare, Kernel::Simd).simd_path(), has);
     // An unsupported path is refused, for both kernel families.
-    for p in [SimdPath::Avx512, SimdPath::Avx2] {
+    for p in SimdPath::ALL {
         assert_eq!(Coulomb::with_simd_path(CoulombLaw::Softened, p).is_ok(), p.supported());
         assert_eq!(Coulomb::symmetric_with_simd_path(CoulombLaw::Softened, p).is_ok(), p.supported());
     }
@@ -582,6 +586,42 @@ fn symmetric_buffers_reserve_and_growth() {
             let before = allocs();
             small.forces(&c.x, &c.y, &c.z, &c.q, &c.a, &mut fx, &mut fy, &mut fz).unwrap();
             assert_eq!(allocs(), before, "{name}: one block allocated");
+        }
+    }
+}
+
+/// The `avx2-rsqrt` path's f32 seed covers `r²` in [f32::MIN_POSITIVE, 1e37] only; vectors
+/// with a pair outside it must take the exact form. Whole clouds scaled by `s` (so `r²` spans
+/// about s²·[1e-4, 3]) below, inside and across both ends of that range, and a unit cloud with
+/// one pair 1e-20 apart (`r² = 1e-40`: below f32's normals, above the `TINY_R2` skip), against
+/// the scalar oracle at the usual tolerance. Radii scale with the cloud, so the softened law
+/// keeps its shape. A path that used the seed out of range gives inf/NaN or O(1) errors.
+#[test]
+fn rsqrt_seed_range_edges_fall_back_to_the_exact_form() {
+    for law in LAWS {
+        let oracle = Coulomb::new(law, Kernel::Scalar);
+        for &n in &[9usize, 17, 150] {
+            for s in [1e-25, 1e-19, 1e-17, 1.0, 1e17, 3e18, 1e19, 1e25] {
+                let mut c = cloud(41, n, false, true);
+                for v in [&mut c.x, &mut c.y, &mut c.z, &mut c.a] {
+                    v.iter_mut().for_each(|x| *x *= s);
+                }
+                let g = run(&oracle, &c, false);
+                for (name, k) in kernels(law) {
+                    let what = format!("{name} {law:?} n={n} scale={s:e}");
+                    let e = max_rel_err(&run(&k, &c, false), &g, &what);
+                    assert!(e <= REL_TOL, "{what}: relative error {e:e} > {REL_TOL:e}");
+                }
+            }
+            let mut c = cloud(42, n, false, true);
+            c.x[n - 1] = c.x[n / 2] + 1e-20;
+            (c.y[n - 1], c.z[n - 1]) = (c.y[n / 2], c.z[n / 2]);
+            let g = run(&oracle, &c, false);
+            for (name, k) in kernels(law) {
+                let what = format!("{name} {law:?} n={n} pair at 1e-20");
+                let e = max_rel_err(&run(&k, &c, false), &g, &what);
+                assert!(e <= REL_TOL, "{what}: relative error {e:e} > {REL_TOL:e}");
+            }
         }
     }
 }

@@ -48,6 +48,19 @@
 //!     vectors each way 2.63. Zen 1 splits every 256-bit op in two and has only two 128-bit
 //!     FMA pipes, so the Newton chains cost more than the divider. On newer AVX2 cores the
 //!     balance may differ (not measured).
+//!   - AVX2 reciprocal square root ([`SimdPath::Avx2Rsqrt`], pinned or chosen by
+//!     [`Coulomb::new`] for `Symmetric` with 1/R²): `r²` narrowed to f32, the 12-bit
+//!     `_mm_rsqrt_ps` seed `y₀` and one f32 Newton step `u = y₀(3 − r²y₀²) ≈ 2/R`
+//!     (relative error ≲ 5e-7), widened; then exactly `R⁻³ = (u/2)³(1 − e)^{−3/2}` with
+//!     `e = 1 − r²u²/4`, summed to `O(e²)` (the rest ≲ 2.2e³ ≈ 1e-18), and for the softened
+//!     law `1/R = (u/2)(1 − e)^{−1/2}` to `O(e²)`, `R = r²·(1/R)` and one
+//!     division `q/(R(R + a)²)`. The seed is only used where every lane's `r²` (as f32) is
+//!     a normal in `[f32::MIN_POSITIVE, 1e37]`; a vector with any other lane (a skipped pair,
+//!     the self-term, NaN, `R > 3e18` or `R < 1.1e-19`) is computed by the exact AVX2 code
+//!     instead (tested at both ends). Four vectors go through each stage together: one
+//!     vector's chain from `r²` to `w` (≈ 80 cycles on Zen 1) is longer than the
+//!     out-of-order window covers (one vector at a time: 2.2 ns per ordered pair, symmetric,
+//!     against 1.38 with four; eight spill registers: 1.46).
 //!   - neither: falls back to `Lanes`. It also falls back on non-x86_64 targets.
 //!
 //! **Each pair once** (Newton's third law). Both laws give `F_ij = −F_ji`: `D_ij` depends only
@@ -84,7 +97,17 @@
 //! | Simd, AVX2+FMA path | 2.29 | 2.12 | 2.12 | 2.13 | 2.39 | 2.18 | 2.14 | 2.13 |
 //! | SymmetricLanes (SSE2) | 2.61 | 2.30 | 2.23 | 2.21 | 2.99 | 2.64 | 2.56 | 2.54 |
 //! | **Symmetric, AVX2+FMA path** | **1.74** | **1.57** | **1.51** | **1.49** | **1.94** | **1.80** | **1.78** | **1.77** |
+//! | Simd, AVX2 rsqrt path | 2.59 | 2.34 | 2.28 | 2.26 | 3.74 | 3.49 | 3.42 | 3.40 |
+//! | **Symmetric, AVX2 rsqrt path** | **1.67** | **1.46** | **1.38** | **1.37** | 2.27 | 2.03 | 1.96 | 1.94 |
 //! | Simd / Symmetric, AVX-512 paths | not measured: no AVX-512 on this host | | | | | | | |
+//!
+//! (The two rsqrt rows: `cargo bench --bench coulomb_cpu`, per-thread CPU time, min of 15
+//! interleaved samples, load average ≈ 5; the sqrt + div rows of that run agreed with the
+//! table's within 1 %.) So for 1/R² the rsqrt form is 0.91–0.95 of the sqrt + div time of the
+//! symmetric kernel, and `Coulomb::new` uses it there; for the softened law (which keeps a
+//! division) and for full rows it is slower, and they keep sqrt + div. Zen 1 runs each 256-bit
+//! multiply or FMA on both of its two 128-bit pipes, so the ≈ 15 multiplies/FMAs per vector
+//! that replace the divider cost about as much as the divider did.
 //!
 //! So the symmetric AVX2 kernel takes 0.70–0.76 of the full-row time for 1/R² and 0.81–0.83
 //! for the softened law (2 × 1.49 … 2 × 1.94 = 3.0 to 3.9 ns per evaluated pair), not the ideal
@@ -227,10 +250,20 @@ pub enum SimdPath {
     Avx512,
     /// AVX2 + FMA: `sqrt` + `div`, 4 lanes.
     Avx2,
+    /// AVX2 + FMA without the divider for `1/R`: an f32 `rsqrt` seed, one f32 Newton step and
+    /// an f64 series correction (module docs, "AVX2 reciprocal square root"), 4 lanes; the
+    /// softened law keeps one `div` per vector. Exact `Avx2` code for pairs outside the seed's
+    /// range.
+    Avx2Rsqrt,
 }
 
 impl SimdPath {
-    /// Best path this CPU supports, if any.
+    /// Every path.
+    pub const ALL: [SimdPath; 3] = [SimdPath::Avx512, SimdPath::Avx2, SimdPath::Avx2Rsqrt];
+
+    /// Best path this CPU supports for any kernel and law, if any: AVX-512F, else AVX2 + FMA
+    /// (sqrt + div). [`Coulomb::new`] upgrades `Symmetric` with the 1/R² law from `Avx2` to
+    /// `Avx2Rsqrt`, the one case where that is faster (module docs, "Cost").
     pub fn detect() -> Option<SimdPath> {
         [SimdPath::Avx512, SimdPath::Avx2].into_iter().find(|p| p.supported())
     }
@@ -241,7 +274,7 @@ impl SimdPath {
         {
             match self {
                 SimdPath::Avx512 => is_x86_feature_detected!("avx512f"),
-                SimdPath::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+                SimdPath::Avx2 | SimdPath::Avx2Rsqrt => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -256,6 +289,7 @@ impl SimdPath {
         match self {
             SimdPath::Avx512 => "avx512",
             SimdPath::Avx2 => "avx2",
+            SimdPath::Avx2Rsqrt => "avx2-rsqrt",
         }
     }
 }
@@ -328,7 +362,12 @@ impl Coulomb {
             Kernel::Lanes => Path::Lanes,
             Kernel::Simd => SimdPath::detect().map_or(Path::Lanes, Path::Simd),
             Kernel::SymmetricLanes => Path::SymLanes,
-            Kernel::Symmetric => SimdPath::detect().map_or(Path::SymLanes, Path::SymSimd),
+            Kernel::Symmetric => match (SimdPath::detect(), law) {
+                // 0.91–0.95 of the sqrt + div time for 1/R²; slower for the softened law and for
+                // full rows (module docs, "Cost").
+                (Some(SimdPath::Avx2), CoulombLaw::InverseSquare) => Path::SymSimd(SimdPath::Avx2Rsqrt),
+                (p, _) => p.map_or(Path::SymLanes, Path::SymSimd),
+            },
         };
         Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()) }
     }
@@ -940,8 +979,10 @@ mod x86 {
             match (p, law) {
                 (SimdPath::Avx512, CoulombLaw::InverseSquare) => sym512::<INV>(b, lo, hi, fx, fy, fz),
                 (SimdPath::Avx512, CoulombLaw::Softened) => sym512::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
-                (SimdPath::Avx2, CoulombLaw::InverseSquare) => sym256::<INV>(b, lo, hi, fx, fy, fz),
-                (SimdPath::Avx2, CoulombLaw::Softened) => sym256::<SOFT_CONST>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2, CoulombLaw::InverseSquare) => sym256::<INV, false>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2, CoulombLaw::Softened) => sym256::<SOFT_CONST, false>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2Rsqrt, CoulombLaw::InverseSquare) => sym256::<INV, true>(b, lo, hi, fx, fy, fz),
+                (SimdPath::Avx2Rsqrt, CoulombLaw::Softened) => sym256::<SOFT_CONST, true>(b, lo, hi, fx, fy, fz),
             }
         }
     }
@@ -977,8 +1018,10 @@ mod x86 {
             match (p, law) {
                 (SimdPath::Avx512, CoulombLaw::InverseSquare) => row512_inv(b, i),
                 (SimdPath::Avx512, CoulombLaw::Softened) => row512_soft(b, i),
-                (SimdPath::Avx2, CoulombLaw::InverseSquare) => row256_inv(b, i),
-                (SimdPath::Avx2, CoulombLaw::Softened) => row256_soft(b, i),
+                (SimdPath::Avx2, CoulombLaw::InverseSquare) => row256_inv::<false>(b, i),
+                (SimdPath::Avx2, CoulombLaw::Softened) => row256_soft::<false>(b, i),
+                (SimdPath::Avx2Rsqrt, CoulombLaw::InverseSquare) => row256_inv::<true>(b, i),
+                (SimdPath::Avx2Rsqrt, CoulombLaw::Softened) => row256_soft::<true>(b, i),
             }
         }
     }
@@ -1198,12 +1241,23 @@ mod x86 {
 
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn segment256<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, ri: [__m256d; 4], acc: &mut [__m256d; 3]) {
+    unsafe fn segment256<const M: u8, const RS: bool>(b: Beads<'_>, lo: usize, hi: usize, ri: [__m256d; 4], acc: &mut [__m256d; 3]) {
         let mut j = lo;
         // SAFETY: full vectors cover [j, j+4) ⊂ [lo, hi); the tail mask covers [j, hi).
         unsafe {
+            // The rsqrt form declines (and touches nothing) when a lane is out of its range.
+            while RS && j + 4 * RS_U <= hi {
+                if !pairs256_rs::<M, RS_U>(b, j, ri, acc) {
+                    for k in 0..RS_U {
+                        pairs256::<M>(b, j + 4 * k, _mm256_set1_epi64x(-1), ri, acc);
+                    }
+                }
+                j += 4 * RS_U;
+            }
             while j + 4 <= hi {
-                pairs256::<M>(b, j, _mm256_set1_epi64x(-1), ri, acc);
+                if !RS || !pairs256_rs::<M, 1>(b, j, ri, acc) {
+                    pairs256::<M>(b, j, _mm256_set1_epi64x(-1), ri, acc);
+                }
                 j += 4;
             }
             if j < hi {
@@ -1229,20 +1283,21 @@ mod x86 {
     }
 
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn row256_inv(b: Beads<'_>, i: usize) -> [f64; 3] {
+    unsafe fn row256_inv<const RS: bool>(b: Beads<'_>, i: usize) -> [f64; 3] {
         let (ri, mut acc) = splat256(b, i, 0.0);
-        // SAFETY: [0, n) is in bounds; the self-term is masked by the R test.
-        unsafe { segment256::<INV>(b, 0, b.x.len(), ri, &mut acc) };
+        // SAFETY: [0, n) is in bounds; the self-term is masked by the R test (R = 0 is outside
+        // the rsqrt range, so its vector takes the exact form).
+        unsafe { segment256::<INV, RS>(b, 0, b.x.len(), ri, &mut acc) };
         reduce256(acc)
     }
 
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn row256_soft(b: Beads<'_>, i: usize) -> [f64; 3] {
+    unsafe fn row256_soft<const RS: bool>(b: Beads<'_>, i: usize) -> [f64; 3] {
         let (ri, mut acc) = splat256(b, i, b.a[i]);
         // SAFETY: both segments lie in [0, n); `a` has length n for the softened law.
         unsafe {
-            segment256::<SOFT_SLICE>(b, 0, i, ri, &mut acc);
-            segment256::<SOFT_CONST>(b, i + 1, b.x.len(), ri, &mut acc);
+            segment256::<SOFT_SLICE, RS>(b, 0, i, ri, &mut acc);
+            segment256::<SOFT_CONST, RS>(b, i + 1, b.x.len(), ri, &mut acc);
         }
         reduce256(acc)
     }
@@ -1308,7 +1363,7 @@ mod x86 {
     /// two vectors 4.0. Zen 1's divider does not overlap well with the extra FMAs this loop has
     /// over the full row (11 multiply/FMA per vector against 7).
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn sym256<const M: u8>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
+    unsafe fn sym256<const M: u8, const RS: bool>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
         let n = b.x.len();
         for i in lo..hi {
             let qi = b.q[i];
@@ -1324,8 +1379,19 @@ mod x86 {
             unsafe {
                 let p = row_ptrs(b, lo, i, [&mut *fx, &mut *fy, &mut *fz]);
                 let mut t = 0;
+                // The rsqrt form declines (and touches nothing) when a lane is out of range.
+                while RS && t + 4 * RS_U <= m {
+                    if !sym_pairs256_rs::<M, RS_U>(&p, t, ri, &mut acc) {
+                        for k in 0..RS_U {
+                            sym_pairs256::<M, false>(&p, t + 4 * k, _mm256_set1_epi64x(-1), ri, &mut acc);
+                        }
+                    }
+                    t += 4 * RS_U;
+                }
                 while t + 4 <= m {
-                    sym_pairs256::<M, false>(&p, t, _mm256_set1_epi64x(-1), ri, &mut acc);
+                    if !RS || !sym_pairs256_rs::<M, 1>(&p, t, ri, &mut acc) {
+                        sym_pairs256::<M, false>(&p, t, _mm256_set1_epi64x(-1), ri, &mut acc);
+                    }
                     t += 4;
                 }
                 if t < m {
@@ -1337,6 +1403,144 @@ mod x86 {
             fx[k] += s[0];
             fy[k] += s[1];
             fz[k] += s[2];
+        }
+    }
+
+    // ----- AVX2 + FMA, reciprocal square root (no sqrt; no div for 1/R²) ---------------------
+
+    /// Bits of the smallest and largest `r²` (as f32) the seed accepts. Below `f32::MIN_POSITIVE`
+    /// `rsqrtps` sees a denormal or zero (result inf); above 1e37 the f32 Newton step would
+    /// square a seed below 3e-19 into the f32 denormals. Both bounds keep every f32 value
+    /// of the seed stage normal. NaN, inf, 0 and negative bits all fall outside.
+    const RS_LO: u32 = f32::MIN_POSITIVE.to_bits();
+    /// Vectors per step of the rsqrt loops (interleaved stage by stage, see [`rs_weight`]).
+    const RS_U: usize = 4;
+    const RS_HI: u32 = 1.0e37f32.to_bits();
+
+    /// Whether every lane's `r²` (already narrowed to f32) lies in `[RS_LO, RS_HI]` as bits.
+    /// One unsigned range test as a signed compare: `bits − RS_LO + 2³¹` (wrapping) is at most
+    /// `i32::MIN + (RS_HI − RS_LO)` exactly for the bits in range.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn rs_in_range(r2f: __m128) -> bool {
+        let x = _mm_add_epi32(_mm_castps_si128(r2f), _mm_set1_epi32(i32::MIN.wrapping_sub(RS_LO as i32)));
+        let bad = _mm_cmpgt_epi32(x, _mm_set1_epi32(i32::MIN.wrapping_add((RS_HI - RS_LO) as i32)));
+        _mm_testz_si128(bad, bad) != 0
+    }
+
+    /// `u ≈ 2/R` from `r²` in f32: the 12-bit `rsqrtps` seed `y₀` and one Newton step written
+    /// without the 1/2, `u = y₀ (3 − r² y₀²)`; relative error ≲ 1.5·(1.5·2⁻¹²)² + f32 rounding
+    /// ≈ 5e-7. Widened to f64 (exactly).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn rs_seed(r2f: __m128) -> __m256d {
+        let y0 = _mm_rsqrt_ps(r2f);
+        let u = _mm_mul_ps(y0, _mm_fnmadd_ps(_mm_mul_ps(r2f, y0), y0, _mm_set1_ps(3.0)));
+        _mm256_cvtps_pd(u)
+    }
+
+    /// `q / R³` from `r²` (f64) and `u ≈ 2/R`. With `e = 1 − r² u²/4` (small: |e| ≲ 1e-6),
+    /// exactly `R⁻³ = (u/2)³ (1 − e)^{−3/2} = (u/2)³ (1 + 3e/2 + 15e²/8 + O(e³))`; the omitted
+    /// terms are ≲ 2.2 e³ ≈ 1e-18, below f64 rounding. In `E = 4e = 4 − r² u²` (one fused
+    /// step) the factor becomes `u³ (1/8 + 3E/64 + 15E²/1024)`, all exact binary constants.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn rs_inv_cube(r2: __m256d, u: __m256d, q: __m256d) -> __m256d {
+        let u2 = _mm256_mul_pd(u, u);
+        let e4 = _mm256_fnmadd_pd(r2, u2, _mm256_set1_pd(4.0));
+        let p = _mm256_fmadd_pd(_mm256_fmadd_pd(e4, _mm256_set1_pd(15.0 / 1024.0), _mm256_set1_pd(3.0 / 64.0)), e4, _mm256_set1_pd(0.125));
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(q, u), u2), p)
+    }
+
+    /// `1/R` from `r²` and `u ≈ 2/R`: `(u/2)(1 − e)^{−1/2} = (u/2)(1 + e/2 + 3e²/8 + O(e³))`
+    /// (omitted ≲ 0.32 e³), in `E = 4e` as `u (1/2 + E/16 + 3E²/256)`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn rs_inv_r(r2: __m256d, u: __m256d) -> __m256d {
+        let e4 = _mm256_fnmadd_pd(r2, _mm256_mul_pd(u, u), _mm256_set1_pd(4.0));
+        let p = _mm256_fmadd_pd(_mm256_fmadd_pd(e4, _mm256_set1_pd(3.0 / 256.0), _mm256_set1_pd(1.0 / 16.0)), e4, _mm256_set1_pd(0.5));
+        _mm256_mul_pd(u, p)
+    }
+
+    /// The weights `q / (R D²)` of `U` vectors of 4 pairs by the rsqrt route, or `None`
+    /// (nothing computed beyond `r²`) if a lane's `r²` is outside the seed's range, which
+    /// includes the skipped pairs (`R² < TINY_R2`), NaN and the self-term; the caller then uses
+    /// the exact form. Inverse square: `q R⁻³` without sqrt or div. Softened: `R = r²·(1/R)`
+    /// from the series, then one division `q / (R (R + a)²)`. Each stage runs over the `U`
+    /// vectors before the next: the chain from `r²` to `w` is ≈ 80 cycles on Zen 1, longer
+    /// than its out-of-order window covers for one vector at a time.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn rs_weight<const M: u8, const U: usize>(r2: [__m256d; U], q: [__m256d; U], a: [__m256d; U]) -> Option<[__m256d; U]> {
+        let r2f = r2.map(|v| _mm256_cvtpd_ps(v));
+        if !r2f.iter().all(|&v| rs_in_range(v)) {
+            return None;
+        }
+        let u = r2f.map(|v| rs_seed(v));
+        Some(std::array::from_fn(|k| {
+            if M == INV {
+                rs_inv_cube(r2[k], u[k], q[k])
+            } else {
+                let r = _mm256_mul_pd(r2[k], rs_inv_r(r2[k], u[k]));
+                let s = _mm256_add_pd(r, a[k]);
+                _mm256_div_pd(q[k], _mm256_mul_pd(r, _mm256_mul_pd(s, s)))
+            }
+        }))
+    }
+
+    /// [`pairs256`] for `U` full vectors at `j, j + 4, …` by the rsqrt route; returns false,
+    /// having changed nothing, if [`rs_weight`] declines.
+    ///
+    /// # Safety
+    /// `j + 4U ≤ n` (and `a` has length n for `SOFT_SLICE`).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn pairs256_rs<const M: u8, const U: usize>(b: Beads<'_>, j: usize, ri: [__m256d; 4], acc: &mut [__m256d; 3]) -> bool {
+        // SAFETY: [j, j+4U) is in bounds (caller).
+        unsafe {
+            let ld = |s: &[f64], k: usize| _mm256_loadu_pd(s.as_ptr().add(j + 4 * k));
+            let d: [[__m256d; 3]; U] =
+                std::array::from_fn(|k| [_mm256_sub_pd(ri[0], ld(b.x, k)), _mm256_sub_pd(ri[1], ld(b.y, k)), _mm256_sub_pd(ri[2], ld(b.z, k))]);
+            let r2 = d.map(|d| _mm256_fmadd_pd(d[2], d[2], _mm256_fmadd_pd(d[1], d[1], _mm256_mul_pd(d[0], d[0]))));
+            let qj = std::array::from_fn(|k| ld(b.q, k));
+            let aj = std::array::from_fn(|k| if M == SOFT_SLICE { ld(b.a, k) } else { ri[3] });
+            let Some(w) = rs_weight::<M, U>(r2, qj, aj) else { return false };
+            for k in 0..U {
+                for c in 0..3 {
+                    acc[c] = _mm256_fmadd_pd(w[k], d[k][c], acc[c]);
+                }
+            }
+            true
+        }
+    }
+
+    /// [`sym_pairs256`] for `U` full vectors at `t, t + 4, …` by the rsqrt route; returns
+    /// false, having changed nothing, if [`rs_weight`] declines. `t = w d` is a product and the
+    /// two updates are an add and a subtract (not two FMAs), which moves work from Zen 1's two
+    /// multiply/FMA pipes to its two add pipes.
+    ///
+    /// # Safety
+    /// `t + 4U ≤ n − i − 1` for the row of `p`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn sym_pairs256_rs<const M: u8, const U: usize>(p: &RowPtrs, t: usize, ri: [__m256d; 5], acc: &mut [__m256d; 3]) -> bool {
+        // SAFETY: [t, t+4U) is in the row (caller); unaligned full loads and stores.
+        unsafe {
+            let ld = |s: *const f64, k: usize| _mm256_loadu_pd(s.add(t + 4 * k));
+            let d: [[__m256d; 3]; U] =
+                std::array::from_fn(|k| [_mm256_sub_pd(ri[0], ld(p.x, k)), _mm256_sub_pd(ri[1], ld(p.y, k)), _mm256_sub_pd(ri[2], ld(p.z, k))]);
+            let r2 = d.map(|d| _mm256_fmadd_pd(d[2], d[2], _mm256_fmadd_pd(d[1], d[1], _mm256_mul_pd(d[0], d[0]))));
+            let qq = std::array::from_fn(|k| _mm256_mul_pd(ri[4], ld(p.q, k)));
+            let Some(w) = rs_weight::<M, U>(r2, qq, [ri[3]; U]) else { return false };
+            for k in 0..U {
+                for c in 0..3 {
+                    let tc = _mm256_mul_pd(w[k], d[k][c]);
+                    acc[c] = _mm256_add_pd(acc[c], tc);
+                    let f = p.f[c].add(t + 4 * k);
+                    _mm256_storeu_pd(f, _mm256_sub_pd(_mm256_loadu_pd(f), tc));
+                }
+            }
+            true
         }
     }
 }

@@ -1,0 +1,122 @@
+//! Dense Coulomb kernel: **per-thread CPU time** per ordered pair, for a machine whose other
+//! tenants make wall-clock medians unreliable (benches/README.md, "coulomb").
+//!
+//! For N = 150, 500, 2000, 5000 (the states of `benches/coulomb.rs`: uniform in the unit cube,
+//! charges in [0.5, 1.5), radii in [0.01, 0.11), fixed seed) and both laws, every kernel is
+//! timed by `CLOCK_THREAD_CPUTIME_ID` (time this thread ran, which being descheduled does not
+//! inflate). One sample is `k` back-to-back calls of `Coulomb::forces` with `k` chosen so a
+//! sample takes ≥ 2 ms; the kernels are interleaved sample by sample (so a slow phase of the
+//! machine hits all of them), and the figure is the **minimum** over `REPEATS` samples of
+//! time / (k · N(N−1)), ns per ordered pair. Symmetric kernels evaluate N(N−1)/2 pairs, so their
+//! time per evaluated pair is twice the figure.
+//!
+//! Run: `cargo bench --bench coulomb_cpu` (about a minute); `-- 150 500` restricts N.
+
+use std::hint::black_box;
+
+use jetsde::brownian::rng::KeyedRng;
+use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
+use rand_core::Rng;
+
+const SIZES: [usize; 4] = [150, 500, 2000, 5000];
+const REPEATS: usize = 15;
+
+#[repr(C)]
+struct Timespec {
+    sec: i64,
+    nsec: i64,
+}
+
+unsafe extern "C" {
+    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+}
+
+/// Linux `CLOCK_THREAD_CPUTIME_ID`.
+const THREAD_CPU: i32 = 3;
+
+/// CPU time of the calling thread, in ns.
+fn cpu_ns() -> f64 {
+    let mut t = Timespec { sec: 0, nsec: 0 };
+    // SAFETY: `t` is a valid, writable timespec; the clock id is Linux's thread CPU clock.
+    let rc = unsafe { clock_gettime(THREAD_CPU, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    t.sec as f64 * 1e9 + t.nsec as f64
+}
+
+struct State {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    q: Vec<f64>,
+    a: Vec<f64>,
+}
+
+/// The state of `benches/coulomb.rs` (same generator and seed).
+fn state(n: usize) -> State {
+    let mut rng = KeyedRng::new(0xC0u64 ^ n as u64);
+    let mut u = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    let mut s = State { x: vec![], y: vec![], z: vec![], q: vec![], a: vec![] };
+    for _ in 0..n {
+        s.x.push(u());
+        s.y.push(u());
+        s.z.push(u());
+        s.q.push(0.5 + u());
+        s.a.push(0.01 + 0.1 * u());
+    }
+    s
+}
+
+fn main() {
+    let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let sizes: Vec<usize> = if args.is_empty() { SIZES.to_vec() } else { args };
+    println!("best SIMD path: {:?}; ns per ordered pair, min CPU time over {REPEATS} samples", SimdPath::detect());
+    for law in [CoulombLaw::InverseSquare, CoulombLaw::Softened] {
+        for &n in &sizes {
+            let s = state(n);
+            let mut ks: Vec<(String, Coulomb)> = vec![
+                ("scalar".into(), Coulomb::new(law, Kernel::Scalar)),
+                ("lanes".into(), Coulomb::new(law, Kernel::Lanes)),
+                ("sym-lanes".into(), Coulomb::new(law, Kernel::SymmetricLanes)),
+            ];
+            for p in SimdPath::ALL {
+                if let Ok(k) = Coulomb::with_simd_path(law, p) {
+                    ks.push((format!("simd-{}", p.name()), k));
+                }
+                if let Ok(k) = Coulomb::symmetric_with_simd_path(law, p) {
+                    ks.push((format!("sym-{}", p.name()), k));
+                }
+            }
+            for (_, k) in &mut ks {
+                k.reserve(n);
+            }
+            let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let mut call = |k: &Coulomb| {
+                k.forces(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
+                black_box(&fx);
+            };
+            // Calls per sample: ≥ 2 ms of the slowest kernel's estimate, from one timed call each.
+            let reps: Vec<usize> = ks
+                .iter()
+                .map(|(_, k)| {
+                    call(k);
+                    let t0 = cpu_ns();
+                    call(k);
+                    (2e6 / (cpu_ns() - t0).max(1.0)).ceil() as usize
+                })
+                .collect();
+            let mut best = vec![f64::INFINITY; ks.len()];
+            for _ in 0..REPEATS {
+                for (i, (_, k)) in ks.iter().enumerate() {
+                    let t0 = cpu_ns();
+                    for _ in 0..reps[i] {
+                        call(k);
+                    }
+                    let t = (cpu_ns() - t0) / (reps[i] * n * (n - 1)) as f64;
+                    best[i] = best[i].min(t);
+                }
+            }
+            let row: Vec<String> = ks.iter().zip(&best).map(|((name, _), t)| format!("{name} {t:.3}")).collect();
+            println!("{law:?} N={n}: {}", row.join(" | "));
+        }
+    }
+}
