@@ -59,15 +59,15 @@ fn fused(m: &JetModel, t: f64, x: &[f64], out: &mut [f64], len: &mut [f64], tan:
     for k in 1..=n {
         let e = r(k) - rp;
         len[k] = e.norm();
-        tan[k] = e / len[k];
-        area[k] = m.beads.volume[k - 1] / len[k];
+        let il = 1.0 / len[k];
+        tan[k] = e * il;
+        area[k] = m.beads.volume[k - 1] * il;
         rp = r(k);
     }
     let pending = m.pending.map(|_| m.pending_position(r0, r(1)));
     for k in 1..n {
         let up = if k == 1 { pending.unwrap_or(r0) } else { r(k - 1) };
-        let (kap, c) = JetModel::curvature(r(k + 1), r(k), up);
-        kc[k] = c * kap;
+        kc[k] = JetModel::curvature_vector(r(k + 1), r(k), up);
     }
     for k in 1..=n {
         let o = 3 * (k - 1);

@@ -208,6 +208,8 @@ struct Scratch {
     tan: Vec<V3>,
     ldot: Vec<f64>,
     area: Vec<f64>,
+    /// `√area` per segment: read twice per bead (mean area) and for the radius.
+    sarea: Vec<f64>,
     kappa_c: Vec<V3>,
     cx: Vec<f64>,
     cy: Vec<f64>,
@@ -439,7 +441,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ldot, &mut s.area] {
+        for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
             grow(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c] {
@@ -544,6 +546,29 @@ impl JetModel {
         (1.0 / rad, to / rad)
     }
 
+    /// The same `κ ĉ` as [`JetModel::curvature`]`(p1, p2, p3)` (curvature times the unit vector),
+    /// without square roots or the centre. With `a = p1 − p2` and `b = p3 − p2`, the centre is
+    /// `p2 + c`, `c = (|a|² b − |b|² a) × (a × b) / (2 |a × b|²)`, and the radius
+    /// `R = |c| = |a| |b| |a − b| / (2 |a × b|)`, so
+    ///
+    /// `κ ĉ = c / R² = 2 (|a|² b − |b|² a) × (a × b) / (|a|² |b|² |a − b|²)`,
+    ///
+    /// symmetric in `a ↔ b`. Zero where `curvature` gives zero: coincident points and
+    /// collinear to round-off, `|a × b| ≤ 1e-12 |a| |b|` (its `|a_⊥| ≤ 1e-12 |a|`, squared).
+    /// One division instead of three square roots and a division (the drift's curvature).
+    #[inline]
+    pub fn curvature_vector(p1: V3, p2: V3, p3: V3) -> V3 {
+        let (a, b) = (p1 - p2, p3 - p2);
+        let (a2, b2) = (a.norm_squared(), b.norm_squared());
+        let n = a.cross(&b);
+        let n2 = n.norm_squared();
+        let den = a2 * b2 * (a - b).norm_squared();
+        if !(n2 > 1e-24 * a2 * b2) || !(den > 0.0) || !den.is_finite() {
+            return V3::zeros();
+        }
+        (b * a2 - a * b2).cross(&n) * (2.0 / den)
+    }
+
     /// Stress rate of every non-frozen element for the state `x` at `t`, into `out` (length N):
     /// Maxwell `σ̇_k = G l̇_k/l_k − σ_k/τ`; Kelvin–Voigt `σ̇_k = G l̇_k/l_k + μ l̈_k/l_k`
     /// (module docs), which needs the accelerations at `x`, so it costs one full drift
@@ -594,7 +619,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ldot, &mut s.area] {
+        for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
             resize(v, n + 2);
         }
         if s.tan.len() < n + 2 {
@@ -614,11 +639,15 @@ impl JetModel {
             let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
             let e = Self::r(x, k) - rp;
             let l = e.norm();
-            let tk = e / l;
+            // One division per segment (nalgebra's `e / l` divides each component).
+            let il = 1.0 / l;
+            let tk = e * il;
             s.len[k] = l;
             s.tan[k] = tk;
             s.ldot[k] = (Self::v(x, n, k) - vp).dot(&tk);
-            s.area[k] = self.beads.volume[k - 1] / l;
+            let area = self.beads.volume[k - 1] * il;
+            s.area[k] = area;
+            s.sarea[k] = area.sqrt();
         }
         let pending_r = self.pending.map(|_| self.pending_position(r0, if n > 0 { Self::r(x, 1) } else { r0 }));
         // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
@@ -628,8 +657,7 @@ impl JetModel {
         if curv {
             for k in 1..n {
                 let up = if k == 1 { pending_r.unwrap_or(r0) } else { Self::r(x, k - 1) };
-                let (kap, c) = Self::curvature(Self::r(x, k + 1), Self::r(x, k), up);
-                s.kappa_c[k] = c * kap;
+                s.kappa_c[k] = Self::curvature_vector(Self::r(x, k + 1), Self::r(x, k), up);
             }
         }
         // Coulomb: beads 1..N, the nozzle point, and the pending bead.
@@ -658,7 +686,8 @@ impl JetModel {
                 let q = if self.beads.frozen[k - 1] { 0.0 } else { self.beads.charge[k - 1] };
                 // JETSPIN uses a0 for the newest bead (and the one next to a pending bead).
                 // (Without the geometry pass the law is 1/R², which reads no radius.)
-                let a = if k == 1 || !geometry { m.nozzle_radius } else { (s.area[k] / std::f64::consts::PI).sqrt() };
+                // √(A/π) = √A / √π.
+                let a = if k == 1 || !geometry { m.nozzle_radius } else { s.sarea[k] * (0.5 * std::f64::consts::FRAC_2_SQRT_PI) };
                 put(off + k - 1, Self::r(x, k), q, a, s);
             }
             let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
@@ -733,7 +762,12 @@ impl JetModel {
                     f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
                 }
             }
-            let mean_area = if k < n { 0.25 * (s.area[k].sqrt() + s.area[k + 1].sqrt()).powi(2) } else { 0.0 };
+            let mean_area = if k < n {
+                let sm = s.sarea[k] + s.sarea[k + 1];
+                0.25 * (sm * sm)
+            } else {
+                0.0
+            };
             if act.surface_tension && k < n {
                 f += s.kappa_c[k] * (m.surface_tension * mean_area);
             }
@@ -1012,5 +1046,47 @@ impl JetModel {
         for i in 3 * n..6 * n {
             x[i] += s * a[i];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `curvature_vector` against `curvature` (centre construction, the reference) and by hand.
+    #[test]
+    fn curvature_vector_matches_the_circumcircle() {
+        // By hand: three points of the circle of radius 2 about (1, −1, 3) in the plane z = 3:
+        // κ = 1/2 and ĉ points from the middle point to the centre.
+        let c0 = V3::new(1.0, -1.0, 3.0);
+        let on = |t: f64| c0 + V3::new(2.0 * t.cos(), 2.0 * t.sin(), 0.0);
+        let kc = JetModel::curvature_vector(on(0.3), on(1.1), on(2.9));
+        let want = (c0 - on(1.1)) / 2.0 * 0.5;
+        assert!((kc - want).norm() <= 1e-15 * want.norm(), "{kc:?} vs {want:?}");
+        // Degenerate: collinear, coincident, and folded back onto itself: zero, as `curvature`.
+        let p = V3::new(0.5, 0.25, -1.0);
+        let d = V3::new(1.0, 2.0, 3.0);
+        for (p1, p3) in [(p + d, p - d * 0.5), (p, p + d), (p + d, p + d)] {
+            assert_eq!(JetModel::curvature_vector(p1, p, p3), V3::zeros());
+            assert_eq!(JetModel::curvature(p1, p, p3).0, 0.0);
+        }
+        // Random triples (fixed seed: a deterministic sample of shapes, from nearly straight,
+        // sin θ ≥ 1e-6, to sharp): relative agreement 1e-9. The two constructions round
+        // differently and the error of either grows like ε/sin θ; at sin θ = 1e-6 that is ≈ 1e-10.
+        let mut rng = crate::brownian::rng::KeyedRng::new(77);
+        let mut u = || (rand_core::Rng::next_u64(&mut rng) >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let mut worst: f64 = 0.0;
+        for _ in 0..20_000 {
+            let (p1, p2, p3) = (V3::new(u(), u(), u()), V3::new(u(), u(), u()), V3::new(u(), u(), u()));
+            let (a, b) = (p1 - p2, p3 - p2);
+            if a.cross(&b).norm() < 1e-6 * a.norm() * b.norm() {
+                continue;
+            }
+            let (kap, dir) = JetModel::curvature(p1, p2, p3);
+            let want = dir * kap;
+            let got = JetModel::curvature_vector(p1, p2, p3);
+            worst = worst.max((got - want).norm() / want.norm());
+        }
+        assert!(worst <= 1e-9, "worst relative difference {worst:e}");
     }
 }
