@@ -186,8 +186,8 @@ fn ensemble_first_hits_are_thread_independent() {
         let header = std::fs::read_to_string(dir.join("first_hit.csv")).unwrap();
         assert!(header.starts_with("trajectory,t_first,v_jet,lambda,tortuosity"));
         let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
-        // Header and t_first, v_jet, v_jet_x, lambda, tortuosity.
-        assert_eq!(summary.lines().count(), 6, "{summary}");
+        // Header and t_first, t_any, v_jet, v_jet_x, lambda, tortuosity.
+        assert_eq!(summary.lines().count(), 7, "{summary}");
         got.push(hits);
     }
     assert_eq!(got[0].len(), 2);
@@ -200,6 +200,27 @@ fn ensemble_first_hits_are_thread_independent() {
     // The first hit is located inside the step: it is not a multiple of Δt.
     let t = got[0][0].1.t_first / 2e-7;
     assert!((t - t.round()).abs() > 1e-6, "{t}");
+}
+
+/// t_first, v_jet, λ and Λ belong to the **leading** bead's contact (model.md §4.12: JETSPIN's
+/// first bead i0, the tip), not to the first contact of any bead. In this case II trajectory
+/// (seed 1, Δt = 2e-7 s) the tip is curled back and the bead behind it touches the collector
+/// first, 9.5 µs earlier (`t_any`); the run must go on until the tip arrives. When it does, the
+/// tip and its (already frozen) neighbour are both on the collector, so the tip is removed in
+/// the same step (model.md §4.7) and the new leading bead is that frozen neighbour.
+#[test]
+fn first_hit_is_the_leading_beads_contact() {
+    let sc = scene("paper-case-2.toml");
+    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 1, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let r = run::run(&sc, &c, None, &|_| {}).unwrap();
+    let f = r.first_hit.unwrap();
+    assert!(f.t_any < f.t_first - 1e-6, "this trajectory's tip is curled: t_any {} should precede t_first {}", f.t_any, f.t_first);
+    let (m, x) = run::run_to_state(&sc, &c).unwrap();
+    let n = m.n();
+    assert!(m.beads.frozen[n - 1], "the leading bead at the stop is on the collector");
+    assert_eq!(x[3 * (n - 1)], m.collector);
+    // The stop is the step of the tip's contact, not the earlier one.
+    assert!(r.last.t >= f.t_first && r.last.t < f.t_first + c.dt, "stopped at {} for t_first {}", r.last.t, f.t_first);
 }
 
 /// A scene with only the named force tables (no air, no perturbation, nozzle at rest).

@@ -155,7 +155,7 @@ fn ensemble_late_observables_equal_merged_single_runs() {
         assert!(out.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} written");
     }
     let hits = std::fs::read_to_string(out.join("first_hit.csv")).unwrap();
-    assert_eq!(hits.lines().next().unwrap(), "trajectory,t_first,v_jet,lambda,tortuosity,y,z,phase,v_jet_x");
+    assert_eq!(hits.lines().next().unwrap(), "trajectory,t_first,v_jet,lambda,tortuosity,y,z,phase,v_jet_x,t_any");
     assert_eq!(hits.lines().count(), 3);
     std::fs::remove_dir_all(&out).ok();
 }

@@ -106,7 +106,8 @@ enum Command {
     /// radius) merged over the trajectories.
     ///
     /// Writes DIR/first_hit.csv (trajectory,t_first,v_jet,lambda,tortuosity,y,z,phase,v_jet_x,
-    /// a row the moment each trajectory hits), DIR/summary.csv (observable,unit,mean,sd,se,
+    /// t_any, a row the moment each trajectory hits: t_first is the leading bead's contact,
+    /// as the paper defines it; t_any the first contact of any bead), DIR/summary.csv (observable,unit,mean,sd,se,
     /// trajectories,samples: first-hit rows with the SD between trajectories; stationary rows
     /// with the SD of all samples pooled, the paper's "standard deviation of distribution"),
     /// DIR/stationary_trajectories.csv, the merged late-observable files and DIR/meta.json.

@@ -295,8 +295,15 @@ impl RunConfig {
 /// The first contact with the collector (paper Table 2).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct FirstHit {
-    /// Contact time, located inside the step (s).
+    /// Contact time of the **leading bead** (the jet's tip, JETSPIN's first bead `i0`),
+    /// located inside the step (s): model.md §4.12 defines t_first, v_jet and Λ by that bead.
+    /// When the tip is curled back, another bead can touch the collector earlier (it freezes
+    /// there, model.md §4.7); that earlier time is [`t_any`](Self::t_any). In the paper's case
+    /// II about two trajectories in three do so, 0.05–0.1 ms before their tip arrives and at
+    /// ~0.8 m/s more speed, so the two definitions differ by far more than the paper's bars.
     pub t_first: f64,
+    /// The first contact of any bead with the collector (s), `≤ t_first`.
+    pub t_any: f64,
     /// Impact speed |v| of the first bead (m/s), its velocity at the end of the contact step
     /// (JETSPIN stores the velocity after the step as the impact velocity, model.md §4.5).
     pub v_jet: f64,
@@ -408,13 +415,15 @@ pub fn hermite_crossing(t0: f64, t1: f64, x0: f64, v0: f64, x1: f64, v1: f64, ta
 #[derive(Debug, Default, Clone, Copy)]
 struct EventLog {
     changed: bool,
+    /// Permanent id of the leading bead (nearest the collector) when the events began.
+    lead: Option<u64>,
     inserted: Option<f64>,
     removed: Option<(f64, f64)>,
 }
 
 /// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)).
 fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], [f64; 3])>, insertion: bool, collector: bool) -> EventLog {
-    let mut log = EventLog::default();
+    let mut log = EventLog { lead: model.beads.id.last().copied(), ..EventLog::default() };
     let l = model.material.segment_length;
     if insertion && model.n() > 0 {
         let r0 = model.nozzle.position(t1);
@@ -575,6 +584,7 @@ fn run_inner(
     let mut dz = dw.clone();
     let mut x_prev = x.clone();
     let mut contacts = Vec::new();
+    let mut first_contact: Option<f64> = None;
     let mut first_hit: Option<FirstHit> = None;
     let mut steps = 0u64;
     let mut evals = 0u64;
@@ -634,11 +644,14 @@ fn run_inner(
             }
             steps += 1;
             t = t1;
+            if first_contact.is_none() {
+                first_contact = contacts.first().map(|c| c.1);
+            }
             if first_hit.is_none() {
-                if let Some(&(_, tc, p, v)) = contacts.first() {
+                if let Some(&(_, tc, p, v)) = contacts.iter().find(|c| Some(c.0) == log.lead) {
                     let s = snapshot(&model, &x, t);
                     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                    let f = FirstHit { t_first: tc, v_jet: speed, v_jet_x: v[0], lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] };
+                    let f = FirstHit { t_first: tc, t_any: first_contact.unwrap_or(tc), v_jet: speed, v_jet_x: v[0], lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] };
                     first_hit = Some(f);
                     on_hit(&f, phase)?;
                 }
@@ -699,7 +712,7 @@ fn run_inner(
     }
     status?;
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
-        return Err(Error::invalid("--until", "first-hit", format!("no bead reached the collector within {end} s")));
+        return Err(Error::invalid("--until", "first-hit", format!("the leading bead did not reach the collector within {end} s")));
     }
     let res = RunResult {
         first_hit,
@@ -769,7 +782,7 @@ pub fn mean_sd(v: &[f64]) -> MeanSd {
 }
 
 /// Header of `first_hit.csv`.
-pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase", "v_jet_x"];
+pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase", "v_jet_x", "t_any"];
 
 /// Header of `stationary_trajectories.csv`: each trajectory's time means over its window.
 pub const STATIONARY_HEADER: &[&str] = &["trajectory", "theta_full_deg", "theta_paper_deg", "lambda", "tortuosity", "samples"];
@@ -819,7 +832,7 @@ pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, p
             c.trajectory = i;
             let write_hit = |f: &FirstHit, phase: f64| -> Result<()> {
                 let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
-                w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x)])?;
+                w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x), num(f.t_any)])?;
                 w.flush()
             };
             let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit, None)?;
@@ -858,8 +871,9 @@ pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, p
     }
     let hits: Vec<(u64, FirstHit, f64)> = done.iter().filter_map(|(i, f, p, _)| f.map(|f| (*i, f, *p))).collect();
     let mut summary = CsvOut::create(out.join("summary.csv"), &["observable", "unit", "mean", "sd", "se", "trajectories", "samples"])?;
-    let cols: [(&str, &str, fn(&FirstHit) -> f64); 5] = [
+    let cols: [(&str, &str, fn(&FirstHit) -> f64); 6] = [
         ("t_first", "s", |f| f.t_first),
+        ("t_any", "s", |f| f.t_any),
         ("v_jet", "m/s", |f| f.v_jet),
         ("v_jet_x", "m/s", |f| f.v_jet_x),
         ("lambda", "m", |f| f.lambda),
