@@ -14,6 +14,7 @@
 
 mod common;
 mod extreme;
+mod jet_compare;
 mod strong_orders;
 mod weak_orders;
 mod work_precision;
@@ -60,12 +61,18 @@ const EXPERIMENTS: &[Experiment] = &[
         compute: extreme::compute,
         plot: extreme::plot,
     },
+    Experiment {
+        name: "jet_compare",
+        about: "scheme comparison on the jet: strong and weak error against h and run time, paper case and a stiff variant",
+        compute: jet_compare::compute,
+        plot: jet_compare::plot,
+    },
 ];
 
 /// Regenerate the paper's data (paper/data/*.csv, *.json) and figures (paper/figures/*.svg).
 ///
 /// Default: the quick tier of every experiment. Experiments: strong_orders, weak_orders,
-/// work_precision, extreme.
+/// work_precision, extreme, jet_compare.
 #[derive(Debug, Parser)]
 #[command(name = "experiments", about, long_about)]
 struct Args {

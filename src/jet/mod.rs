@@ -4,6 +4,7 @@
 //! Status: parameters, conventions and scene files ([`params`], [`scene`]) and the Coulomb
 //! kernel ([`coulomb`]) are in place; the drift, the events and the legacy scheme follow.
 
+pub mod compare;
 pub mod coulomb;
 pub mod diagnose;
 pub mod export;
