@@ -1,0 +1,116 @@
+//! `jet_step.rs` in per-thread CPU time, for a loaded machine (benches/README.md): the same
+//! states, schemes and increments; for each, the **minimum** over 15 samples of the CPU time
+//! (`CLOCK_THREAD_CPUTIME_ID`) of one drift evaluation or one step, a sample being ≥ 5 ms of
+//! back-to-back calls, the variants interleaved sample by sample. One thread: everything runs
+//! inside a 1-thread rayon pool. Two-thread figures need wall time on free cores:
+//! `jet_step.rs` with `RAYON_NUM_THREADS=2`.
+//!
+//! Run: `cargo bench --bench jet_step_cpu` (about two minutes).
+
+#[path = "common/jet.rs"]
+mod jet;
+
+use std::hint::black_box;
+
+use jet::H;
+use jetsde::jet::model::JetModel;
+use jetsde::sde::{Diffusion, Sde};
+
+type V3 = nalgebra::Vector3<f64>;
+
+#[repr(C)]
+struct Timespec {
+    sec: i64,
+    nsec: i64,
+}
+
+unsafe extern "C" {
+    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+}
+
+/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID` = 3), in ns.
+fn cpu_ns() -> f64 {
+    let mut t = Timespec { sec: 0, nsec: 0 };
+    // SAFETY: `t` is a valid, writable timespec; 3 is Linux's thread CPU clock.
+    let rc = unsafe { clock_gettime(3, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    t.sec as f64 * 1e9 + t.nsec as f64
+}
+
+fn main() {
+    // Everything runs on the single worker of a 1-thread pool: there `rayon::join` runs both
+    // halves inline, so the thread's CPU time is the whole cost. (From outside a pool, the
+    // Coulomb sum's join would run on the pool's worker and escape this thread's clock.)
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("1-thread pool");
+    pool.install(measure);
+}
+
+fn measure() {
+    for (m, x0, t) in jet::states() {
+        let n = m.n();
+        let (dw, dz) = jet::increments(m.diffusion().noise_dim());
+        let mut x = x0.clone();
+        let mut out = vec![0.0; x0.len()];
+        let mut names = vec!["drift".to_string()];
+        let mut schemes = jet::schemes(&m);
+        names.extend(schemes.iter().map(|(s, _)| s.clone()));
+        // One call of variant v (0: the drift, then the schemes).
+        let mut call = |v: usize| {
+            if v == 0 {
+                m.drift(black_box(t), black_box(&x0), &mut out);
+            } else {
+                let s = &mut schemes[v - 1].1;
+                let dz: &[f64] = if s.meta().needs_dz { &dz } else { &[] };
+                x.copy_from_slice(&x0);
+                s.step(&m, black_box(t), H, &mut x, &dw, dz);
+                assert!(x.iter().all(|v| v.is_finite()), "non-finite state after one step");
+            }
+        };
+        let reps: Vec<usize> = (0..names.len())
+            .map(|v| {
+                call(v);
+                let t0 = cpu_ns();
+                call(v);
+                (5e6 / (cpu_ns() - t0).max(1.0)).ceil() as usize
+            })
+            .collect();
+        let mut best = vec![f64::INFINITY; names.len()];
+        for _ in 0..15 {
+            for v in 0..names.len() {
+                let t0 = cpu_ns();
+                for _ in 0..reps[v] {
+                    call(v);
+                }
+                best[v] = best[v].min((cpu_ns() - t0) / reps[v] as f64);
+            }
+        }
+        for (name, b) in names.iter().zip(&best) {
+            println!("n={n} {name}: {:.1} µs", b / 1e3);
+        }
+        // The curvature of the drift's geometry pass: the centre construction (three square
+        // roots, the drift's until 081a779) against the sqrt-free vector, over the state's
+        // consecutive bead triples, ns per bead (min over 15 samples of 2000 sweeps).
+        let r = |k: usize| JetModel::r(&x0, k);
+        let triples: Vec<_> = (2..n).map(|k| (r(k + 1), r(k), r(k - 1))).collect();
+        let mut sink = nalgebra::Vector3::zeros();
+        let mut per_bead = |f: &dyn Fn(&(V3, V3, V3)) -> V3| {
+            let mut b = f64::INFINITY;
+            for _ in 0..15 {
+                let t0 = cpu_ns();
+                for _ in 0..2000 {
+                    for p in black_box(&triples) {
+                        sink += f(p);
+                    }
+                }
+                b = b.min((cpu_ns() - t0) / (2000 * triples.len()) as f64);
+            }
+            b
+        };
+        let old = per_bead(&|&(a, b, c)| {
+            let (k, d) = JetModel::curvature(a, b, c);
+            d * k
+        });
+        let new = per_bead(&|&(a, b, c)| JetModel::curvature_vector(a, b, c));
+        println!("n={n} curvature per bead: centre construction {old:.1} ns, sqrt-free vector {new:.1} ns ({:e})", sink.norm());
+    }
+}
