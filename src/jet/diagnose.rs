@@ -19,9 +19,10 @@
 //!   adjacent element, times 2 for the alternating mode); the relaxation `1/τ = G/μ`; the
 //!   neighbour Coulomb stiffness `ω_c² = 2 k_e q_k²/(l_k³ m_k)` (methods.md §0.3); the
 //!   linearised drag `λ_d = −1.19 c_D l_k^{0.905} |u_k|^{0.19}/m_k`;
-//! * **transverse** `(η, w)`: `η̇ = w`, `ẇ = −ω_t² η`, `ω_t² = [8 α S_k/l_k² +
-//!   2(A_k σ_k⁺/l_k + A_{k+1} σ_{k+1}⁺/l_{k+1})]/m_k` — surface tension (the discrete curvature
-//!   `2δ/l²` of a displaced bead, ×4 for the alternating mode) and the tension string.
+//! * **transverse** `(η, w)`: `η̇ = w`, `ẇ = −ω_t² η`, `ω_t² = [8 α S_k/(l_k l̂_k) +
+//!   2(A_k σ_k⁺/l_k + A_{k+1} σ_{k+1}⁺/l_{k+1})]/m_k`, `l̂_k = max(l_k, l_{k+1})` — surface
+//!   tension (the discrete curvature `2δ/l²` of a displaced bead, ×4 for the alternating
+//!   mode) and the tension string.
 //!
 //! Destabilising parts (transverse Coulomb repulsion, compressive buckling, JETSPIN's even
 //! drag for `u < 0`) are physical growth, which no step size removes, and are left out.
