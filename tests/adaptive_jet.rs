@@ -97,3 +97,138 @@ fn tree_for_rejects_unrelated_steps() {
     assert!(JetPath::parse("lattice", 1e-9).unwrap_err().to_string().contains("grid"));
     assert!(JetPath::parse("tree", -1.0).unwrap_err().to_string().contains("--tree-cell"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Adaptive jet runs
+// ---------------------------------------------------------------------------------------------
+
+use jetsde::jet::run::JetAdaptive;
+
+/// Case II without its late-observable outputs (adaptive runs do not sample them).
+fn case2() -> Scene {
+    let mut sc = scene("paper-case-2.toml");
+    sc.spec.outputs = None;
+    sc
+}
+
+fn adaptive(scheme: JetScheme, tol: f64, until: Stop, seed: u64, path: JetPath) -> RunConfig {
+    RunConfig { scheme, stop: until, seed, print_every: 1.0, path, adaptive: Some(JetAdaptive::new(tol)), ..Default::default() }
+}
+
+/// Adaptive runs on the tree converge to the fixed-step reference on the same path as the
+/// tolerance falls (stage S1: case II, insertion off, noise on, T = 2e-4 s, SRA3 with its
+/// embedded estimate). Measured (lead-bead position error against Δt = 2.5e-9 s, the same on
+/// seeds 1–3 to two digits): 3.4e-8, 1.05e-9, 3.5e-11, 1.2e-12 m at tol 1e-2 … 1e-5 (34, 100,
+/// 307, 958 steps): error ∝ tol^1.5. Asserted with margin: every decade of tol lowers the
+/// error at least 5× on every seed, and tol 1e-5 is below 1e-11 m.
+#[test]
+fn adaptive_runs_converge_to_the_fixed_reference_on_the_same_path() {
+    let mut sc = case2();
+    sc.spec.events.insertion = false;
+    let t_end = 2e-4;
+    let s = JetScheme::Generic(SchemeName::Sra3);
+    let tree = JetPath::Tree { cell: 2.5e-9 };
+    let dist = |a: &[f64; 6], b: &[f64; 6]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    for seed in [1u64, 2, 3] {
+        let (_, xr) = lead(&sc, &cfg(s, 2.5e-9, t_end, seed, tree));
+        let mut e = Vec::new();
+        for tol in [1e-2, 1e-3, 1e-4, 1e-5] {
+            let c = adaptive(s, tol, Stop::Time(t_end), seed, tree);
+            let r = run::run(&sc, &c, None, &|_| {}).unwrap();
+            let (_, x) = lead(&sc, &c);
+            e.push(dist(&x, &xr));
+            eprintln!("seed {seed} tol {tol:e}: error {:e} m, {:?}", e.last().unwrap(), r.adaptive.unwrap());
+        }
+        assert!(e.windows(2).all(|w| w[1] * 5.0 < w[0]) && e[3] < 1e-11, "seed {seed}: errors {e:?}");
+    }
+}
+
+/// Collector contact inside adaptive steps (methods.md §2.5): the contact is located on the
+/// Hermite interpolant, the step is cut there and redone on the bridge, so `t_first` is the
+/// located time, not a step end. Case II with insertion off (one bead, noise on) and the
+/// collector at 1 mm, first hit: the adaptive `t_first` at tol 1e-3 and 1e-5 against a fixed
+/// Δt = 1e-8 s run on the same tree (itself locating the contact inside its step). Measured
+/// (seed 4): t_first = 8.9709e-5 s; differences 1.3e-11 s (tol 1e-3, 79 steps) and 1.2e-14 s
+/// (tol 1e-5, 760 steps, steps up to ~1e-7 s). Asserted: within 1e-10 s at tol 1e-5, with
+/// steps longer than 1e-8 s, and the run ends at the located contact.
+#[test]
+fn collector_contact_is_located_inside_adaptive_steps() {
+    let mut sc = case2();
+    sc.spec.events.insertion = false;
+    sc.spec.setup.collector_distance_m = 1e-3;
+    let s = JetScheme::Generic(SchemeName::Sra3);
+    let tree = JetPath::Tree { cell: 1e-9 };
+    let first = Stop::FirstHit { max_time: 0.1 };
+    let mut rc = cfg(s, 1e-8, 0.1, 4, tree);
+    rc.stop = first;
+    let r = run::run(&sc, &rc, None, &|_| {}).unwrap();
+    let tf = r.first_hit.unwrap().t_first;
+    for tol in [1e-3, 1e-5] {
+        let a = run::run(&sc, &adaptive(s, tol, first, 4, tree), None, &|_| {}).unwrap();
+        let rec = a.adaptive.unwrap();
+        let ta = a.first_hit.unwrap().t_first;
+        eprintln!("tol {tol:e}: t_first {ta:.12e} vs fixed {tf:.12e} (diff {:e}); {rec:?}", ta - tf);
+        assert!(rec.events_located >= 1, "{rec:?}");
+        assert_eq!(a.last.t, ta, "the run ends at the located contact");
+        if tol == 1e-5 {
+            assert!((ta - tf).abs() < 1e-10 && rec.h_largest > 1e-8, "{ta} vs {tf}, {rec:?}");
+        }
+    }
+}
+
+/// Bead insertion inside adaptive steps changes the state dimension: the release is located
+/// and the step cut there, the path's keys follow the new bead set, and the run still
+/// converges to the fixed-step reference on the same tree (common beads matched by id: the
+/// oldest bead's position). Case II, noise on, T = 0.5 ms (7 releases), reference Δt = 2e-9 s.
+/// Measured (seed 5): lead-bead error 1.0e-7 m at tol 1e-3 (469 steps), 2.7e-8 m at tol 1e-4
+/// (1436 steps); at T = 1 ms the error stopped falling below tol 1e-4 (3.3e-8 m at 1e-4,
+/// 3.9e-8 m at 1e-5): a floor from the events (the reference releases at its step ends, up to
+/// 2e-9 s late, and the path forgets its sub-lattice points at each bead-set change).
+/// Asserted: same bead count as the reference, every release located, error < 1e-6 m at 1e-4.
+#[test]
+fn insertion_inside_adaptive_steps_follows_the_bead_set() {
+    let sc = case2();
+    let s = JetScheme::Generic(SchemeName::Sra3);
+    let tree = JetPath::Tree { cell: 1e-9 };
+    let t_end = 5e-4;
+    let (nr, xr) = lead(&sc, &cfg(s, 2e-9, t_end, 5, tree));
+    let dist = |a: &[f64; 6], b: &[f64; 6]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let mut errs = Vec::new();
+    for tol in [1e-3, 1e-4] {
+        let c = adaptive(s, tol, Stop::Time(t_end), 5, tree);
+        let r = run::run(&sc, &c, None, &|_| {}).unwrap();
+        let (n, x) = lead(&sc, &c);
+        let e = dist(&x, &xr);
+        eprintln!("tol {tol:e}: n {n} vs {nr}, lead error {e:e} m; {:?}", r.adaptive.unwrap());
+        assert_eq!(n, nr, "tol {tol}: bead count");
+        assert!(r.adaptive.unwrap().events_located as usize + 1 >= n, "every release located");
+        errs.push(e);
+    }
+    assert!(errs[1] < 1e-6, "lead-bead error {errs:?} m at tol 1e-4 (l_step = 2e-4 m)");
+}
+
+/// Bad adaptive settings are clear errors naming the key; the step budget and h_min stop a
+/// run with their own errors instead of hanging.
+#[test]
+fn adaptive_errors_are_clear() {
+    let sc = case2();
+    let s = JetScheme::Generic(SchemeName::Sra3);
+    let stop = Stop::Time(1e-4);
+    let e = run::run(&sc, &adaptive(s, 1e-3, stop, 1, JetPath::Grid), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("--path") && e.contains("tree"), "{e}");
+    let e = run::run(&sc, &adaptive(s, -1.0, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("--tol"), "{e}");
+    let mut c = adaptive(JetScheme::Legacy, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 });
+    c.adaptive.as_mut().unwrap().estimator = jetsde::study::Estimator::Embedded;
+    let e = run::run(&sc, &c, None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("embedded") && e.contains("doubling"), "{e}");
+    let mut c = adaptive(s, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 });
+    c.adaptive.as_mut().unwrap().max_steps = 5;
+    assert!(matches!(run::run(&sc, &c, None, &|_| {}), Err(jetsde::error::Error::MaxSteps { .. })));
+    let mut c = adaptive(s, 1e-14, stop, 1, JetPath::Tree { cell: 1e-9 });
+    c.adaptive.as_mut().unwrap().pi.h_min_rel = 1e-3;
+    assert!(matches!(run::run(&sc, &c, None, &|_| {}), Err(jetsde::error::Error::StepSizeTooSmall { .. })));
+    // With the scene's late observables a run to a time is refused, naming [outputs].
+    let e = run::run(&scene("paper-case-2.toml"), &adaptive(s, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("[outputs]"), "{e}");
+}

@@ -454,21 +454,64 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
 /// How a jet run steps and draws its noise (flattened into `run` and `ensemble`).
 #[derive(Debug, Clone, clap::Args)]
 pub(super) struct JetStepArgs {
-    /// Brownian path: grid (one random cell per step, the default), or tree (an exact
-    /// Brownian tree with lattice cell --tree-cell: runs at any Δt of one seed, and adaptive
-    /// runs, see the same path).
-    #[arg(long, default_value = "grid")]
-    path: String,
+    /// Brownian path: grid (one random cell per step; the default for fixed steps), or tree
+    /// (an exact Brownian tree with lattice cell --tree-cell: runs at any Δt of one seed, and
+    /// adaptive runs, see the same path; the default, and required, with --adaptive).
+    #[arg(long)]
+    path: Option<String>,
     /// Lattice cell of the tree path in seconds (fixed steps that are whole multiples of it
     /// are answered by the tree directly; any other interval by its exact bridge).
     #[arg(long, default_value_t = 1e-9)]
     tree_cell: f64,
+    /// Adaptive time stepping (PI control on a local error estimate; --dt is then unused):
+    /// rejected steps are retried on the same Brownian path, collector contacts and bead
+    /// releases are located inside steps and the step is cut there.
+    #[arg(long)]
+    adaptive: bool,
+    /// Dimensionless tolerance of --adaptive: atol = tol·l_step (positions), tol·l_step/τ
+    /// (velocities, τ = μ/G), tol·G (stresses).
+    #[arg(long, requires = "adaptive")]
+    tol: Option<f64>,
+    /// Error estimator of --adaptive: auto (embedded for platen15, sra1, sra3; else step
+    /// doubling), embedded, doubling.
+    #[arg(long, default_value = "auto", requires = "adaptive")]
+    estimator: String,
+    /// Override atol of the positions (m).
+    #[arg(long, requires = "adaptive")]
+    atol_r: Option<f64>,
+    /// Override atol of the velocities (m/s).
+    #[arg(long, requires = "adaptive")]
+    atol_v: Option<f64>,
+    /// Override atol of the stresses (Pa).
+    #[arg(long, requires = "adaptive")]
+    atol_sigma: Option<f64>,
+    /// Largest adaptive step in seconds (default 4τ·tol^(2/3)).
+    #[arg(long, requires = "adaptive")]
+    h_max: Option<f64>,
+    /// Step budget of --adaptive (accepted plus rejected steps).
+    #[arg(long, default_value_t = 100_000_000, requires = "adaptive")]
+    max_steps: u64,
 }
 
 impl JetStepArgs {
     /// Apply the options to `cfg`.
     pub(super) fn apply(&self, cfg: &mut crate::jet::run::RunConfig) -> Result<()> {
-        cfg.path = crate::jet::run::JetPath::parse(&self.path, self.tree_cell)?;
+        use crate::jet::run::{JetAdaptive, JetPath};
+        let path = self.path.as_deref().unwrap_or(if self.adaptive { "tree" } else { "grid" });
+        cfg.path = JetPath::parse(path, self.tree_cell)?;
+        if self.adaptive {
+            let tol = self.tol.ok_or_else(|| Error::invalid("--tol", "missing", "--adaptive needs a tolerance, e.g. --tol 1e-3"))?;
+            let mut a = JetAdaptive::new(tol);
+            a.estimator = Estimator::parse(&self.estimator)?;
+            a.atol_r = self.atol_r;
+            a.atol_v = self.atol_v;
+            a.atol_sigma = self.atol_sigma;
+            a.h_max = self.h_max;
+            a.max_steps = self.max_steps;
+            a.validate()?;
+            a.resolve(&cfg.scheme)?;
+            cfg.adaptive = Some(a);
+        }
         Ok(())
     }
 }

@@ -19,6 +19,7 @@ use super::observables::{Late, Observations, Stationary};
 use super::params::LaunchVelocity;
 use super::scene::{Scene, Until};
 use crate::brownian::{BridgedTree, BrownianPath, GridPath, TreeSpec, rng::trajectory_key};
+use crate::control::{ErrorBlock, ErrorNorm, HMax, INITIAL_STEP_DRIFT_EVALS, InitialStepScratch, PiConfig, PiController, StepController, initial_step};
 use crate::error::{Error, Result};
 use crate::report::{CsvOut, num};
 use crate::scheme::{self, Scheme, SchemeName, Theta};
@@ -99,6 +100,16 @@ impl JetScheme {
             JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),
             JetScheme::Imex { theta, solver } => Ok(Box::new(ImexTheta::new(model, theta.value(), *solver)?)),
         }
+    }
+
+    /// The scheme with the error estimate `est` (the scheme itself for `Embedded`, wrapped in
+    /// step doubling for `Doubling`).
+    fn build_estimating(&self, model: &JetModel, est: crate::study::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
+        let inner = self.build(model)?;
+        Ok(match est {
+            crate::study::Estimator::Doubling => Box::new(scheme::doubling::StepDoubling::new(model, inner)),
+            _ => inner,
+        })
     }
 }
 
@@ -243,6 +254,139 @@ pub struct RunConfig {
     /// The Brownian path ([`JetPath::Grid`] by default; [`JetPath::Tree`] for one path
     /// shared by every Δt).
     pub path: JetPath,
+    /// Adaptive time stepping (`None`: fixed steps `dt`). Needs a [`JetPath::Tree`]; `dt`
+    /// is then unused.
+    pub adaptive: Option<JetAdaptive>,
+}
+
+/// Adaptive stepping of a jet run (methods.md §2): PI control (§2.3) of the weighted RMS
+/// norm (§2.2) of a local error estimate (§2.1), rejected steps retried on the exact bridge
+/// of the same path (§2.4), events located inside steps and the step cut there (§2.5).
+///
+/// **Tolerances.** `tol` is dimensionless; the absolute tolerance of each block is `tol`
+/// times the jet's own scale, `err = ((1/d) Σ_i (e_i/atol_i)²)^{1/2} ≤ 1`:
+/// - positions: `atol_r = tol·l_step` (the segment length);
+/// - velocities: `atol_v = tol·l_step/τ` (`τ = μ/G`, the speed that stretches a segment by
+///   its length in one relaxation time; 0.5 m/s for the paper's cases);
+/// - stresses: `atol_σ = tol·G`.
+///
+/// Each can be overridden; `rtol` (default 0: positions have no natural origin, and the
+/// state's size says nothing about its accuracy) applies to every block. The largest step is
+/// `h_max = 4τ·tol^{2/3}` (E1's `h ∝ tol^{2/3}`; `→ 0` with `tol`, which makes the adaptive
+/// mesh converge pathwise, methods.md §2.2), or `h_max` if given; the smallest is
+/// `PiConfig::h_min_rel` of the run's span.
+///
+/// **Events** (methods.md §2.5). After an accepted step `[t, t']` the release of the pending
+/// bead (`|r_1 − r_0(t)| = 2 l_step`) and every collector contact (`x_k = h`) are located on
+/// the cubic Hermite interpolant of `(r, v)` at both ends; the earliest `t*` inside the step
+/// cuts it: the step is redone over `[t, t*]` on the bridge of the same path, and the event
+/// is applied at `t*`. So `t_first` and `λ(t_first)` are those at the located contact, not at
+/// a step end. The pending bead's creation at `1.5 l_step` is not located: its charge ramp
+/// starts at zero with zero slope, so the drift is C¹ there.
+///
+/// **Dimension changes.** At a bead-set change the scheme, the path's keys, the error norm's
+/// blocks and the controller's PI memory are rebuilt (this allocates, at events only); the
+/// step size carries over. The path's values at lattice points never change; sub-lattice
+/// points it had revealed beyond the event are forgotten (they lie inside one lattice cell
+/// past `t*`, which is why the cell should be much finer than the steps).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct JetAdaptive {
+    /// Dimensionless tolerance.
+    pub tol: f64,
+    /// Error estimator.
+    pub estimator: crate::study::Estimator,
+    /// `atol_r` (m); `None` = `tol·l_step`.
+    pub atol_r: Option<f64>,
+    /// `atol_v` (m/s); `None` = `tol·l_step/τ`.
+    pub atol_v: Option<f64>,
+    /// `atol_σ` (Pa); `None` = `tol·G`.
+    pub atol_sigma: Option<f64>,
+    /// Relative tolerance of every block.
+    pub rtol: f64,
+    /// Largest step (s); `None` = `4τ·tol^{2/3}`.
+    pub h_max: Option<f64>,
+    /// PI-controller settings (its `h_max` is replaced by the above).
+    pub pi: PiConfig,
+    /// Step budget, accepted plus rejected ([`Error::MaxSteps`] beyond it).
+    pub max_steps: u64,
+}
+
+impl JetAdaptive {
+    /// Defaults at tolerance `tol`: automatic estimator (embedded for platen15/sra1/sra3,
+    /// step doubling otherwise), the block scales above, the PI defaults, 10⁸ steps.
+    pub fn new(tol: f64) -> Self {
+        JetAdaptive {
+            tol,
+            estimator: crate::study::Estimator::Auto,
+            atol_r: None,
+            atol_v: None,
+            atol_sigma: None,
+            rtol: 0.0,
+            h_max: None,
+            pi: PiConfig::default(),
+            max_steps: 100_000_000,
+        }
+    }
+
+    /// `Ok` if every setting is in range (errors name the setting).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tol > 0.0 && self.tol.is_finite()) {
+            return Err(Error::invalid("--tol", self.tol, "must be a positive finite (dimensionless) tolerance, e.g. 1e-3"));
+        }
+        for (k, v) in [("--atol-r", self.atol_r), ("--atol-v", self.atol_v), ("--atol-sigma", self.atol_sigma), ("--h-max", self.h_max)] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(Error::invalid(k, v, "must be a positive finite number"));
+                }
+            }
+        }
+        if !(self.rtol >= 0.0 && self.rtol.is_finite()) {
+            return Err(Error::invalid("--rtol", self.rtol, "must be a finite tolerance ≥ 0"));
+        }
+        if self.max_steps == 0 {
+            return Err(Error::invalid("--max-steps", 0, "must be at least 1"));
+        }
+        self.pi.validate()
+    }
+
+    /// The absolute tolerances `(atol_r, atol_v, atol_σ)` for `model`.
+    pub fn atols(&self, model: &JetModel) -> (f64, f64, f64) {
+        let m = &model.material;
+        let tau = m.viscosity / m.elastic_modulus;
+        (
+            self.atol_r.unwrap_or(self.tol * m.segment_length),
+            self.atol_v.unwrap_or(self.tol * m.segment_length / tau),
+            self.atol_sigma.unwrap_or(self.tol * m.elastic_modulus),
+        )
+    }
+
+    /// The largest step for `model` (s).
+    pub fn h_max(&self, model: &JetModel) -> f64 {
+        let m = &model.material;
+        self.h_max.unwrap_or(4.0 * m.viscosity / m.elastic_modulus * self.tol.powf(2.0 / 3.0))
+    }
+
+    /// The error norm of a state of `n` beads: three blocks (positions, velocities, stresses).
+    pub fn norm(&self, model: &JetModel) -> Result<ErrorNorm> {
+        let n = model.n();
+        let (ar, av, asg) = self.atols(model);
+        let b = |name: &str, start: usize, len: usize, atol: f64| ErrorBlock { name: name.into(), start, len, atol, rtol: self.rtol };
+        ErrorNorm::from_blocks(vec![b("positions", 0, 3 * n, ar), b("velocities", 3 * n, 3 * n, av), b("stresses", 6 * n, n, asg)])
+    }
+
+    /// The estimator this resolves to for `scheme` (never `Auto`).
+    pub fn resolve(&self, scheme: &JetScheme) -> Result<crate::study::Estimator> {
+        use crate::study::Estimator;
+        match scheme {
+            JetScheme::Generic(s) => self.estimator.resolve(*s),
+            _ if self.estimator == Estimator::Embedded => Err(Error::invalid(
+                "--estimator",
+                "embedded",
+                format!("scheme `{scheme}` has no embedded error estimate (platen15, sra1 and sra3 have one); use doubling or auto"),
+            )),
+            _ => Ok(Estimator::Doubling),
+        }
+    }
 }
 
 /// Legacy JETSPIN scheme at 1e-8 s to the first hit (1 s safety limit), seed 1, trajectory 0,
@@ -257,6 +401,7 @@ impl Default for RunConfig {
             trajectory: 0,
             print_every: 1e-4,
             path: JetPath::Grid,
+            adaptive: None,
         }
     }
 }
@@ -288,6 +433,7 @@ impl RunConfig {
             trajectory: 0,
             print_every: 1e-4,
             path: JetPath::Grid,
+            adaptive: None,
         })
     }
 }
@@ -356,8 +502,10 @@ pub struct RunResult {
     pub steps: u64,
     /// Nozzle phase used (rad).
     pub phase: f64,
-    /// Drift evaluations.
+    /// Drift evaluations (rejected and redone steps and the initial-step rule included).
     pub drift_evals: u64,
+    /// Adaptive runs: the controller's record.
+    pub adaptive: Option<AdaptiveRecord>,
     /// Stationary Θ, λ, Λ over the late window, if the scene asks for them.
     pub stationary: Option<Stationary>,
     /// Late-window samples taken, if any late observable is on.
@@ -365,6 +513,27 @@ pub struct RunResult {
     /// All late observables (for ensembles to merge).
     #[serde(skip)]
     pub late: Option<Observations>,
+}
+
+/// What an adaptive run did.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AdaptiveRecord {
+    /// Estimator used (`embedded` or `doubling`).
+    pub estimator: &'static str,
+    /// Accepted steps (steps cut at an event count once).
+    pub accepted: u64,
+    /// Rejected steps (error above tolerance, or a failed implicit step).
+    pub rejected: u64,
+    /// Steps cut at a located event and redone on the bridge.
+    pub events_located: u64,
+    /// Smallest accepted step (s).
+    pub h_smallest: f64,
+    /// Largest accepted step (s).
+    pub h_largest: f64,
+    /// `(atol_r, atol_v, atol_σ)` used (m, m/s, Pa).
+    pub atol: (f64, f64, f64),
+    /// Largest step allowed (s).
+    pub h_max: f64,
 }
 
 /// Observables of `x` at `t`.
@@ -421,8 +590,67 @@ struct EventLog {
     removed: Option<(f64, f64)>,
 }
 
-/// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)).
-fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], [f64; 3])>, insertion: bool, collector: bool) -> EventLog {
+/// An event located at the end `t1` of a cut step ([`locate_event`]): it is applied even if
+/// the redone step ends a round-off short of its threshold.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+struct Force {
+    /// Release the pending bead.
+    release: bool,
+    /// Freeze bead index `k` (1-based) with contact time `t1`.
+    freeze: Option<usize>,
+}
+
+/// The earliest located event inside an accepted step `[t0, t1]` from `x0` to `x1` (same bead
+/// set): the release of the pending bead, `g(t) = |r_1(t) − r_0(t)| − 2 l_step = 0`, and the
+/// contact of a free bead with the collector, `x_k(t) = h`, each on the cubic Hermite
+/// interpolant of `(r, v)` at both ends (the nozzle point `r_0(t)` is exact); bisection to
+/// round-off (methods.md §2.5).
+fn locate_event(model: &JetModel, x0: &[f64], x1: &[f64], t0: f64, t1: f64, insertion: bool, collector: bool) -> Option<(f64, Force)> {
+    let n = model.n();
+    if n == 0 || x0.len() != x1.len() {
+        return None;
+    }
+    let h = t1 - t0;
+    let mut best: Option<(f64, Force)> = None;
+    let l = model.material.segment_length;
+    if insertion && model.pending.is_some() {
+        let d = |x: &[f64], t: f64| (JetModel::r(x, 1) - model.nozzle.position(t)).norm();
+        if d(x1, t1) >= 2.0 * l && d(x0, t0) < 2.0 * l {
+            let (p0, p1) = (JetModel::r(x0, 1), JetModel::r(x1, 1));
+            let (v0, v1) = (JetModel::v(x0, n, 1), JetModel::v(x1, n, 1));
+            let g = |s: f64| {
+                let (s2, s3) = (s * s, s * s * s);
+                let r = p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + v0 * ((s3 - 2.0 * s2 + s) * h) + p1 * (-2.0 * s3 + 3.0 * s2) + v1 * ((s3 - s2) * h);
+                (r - model.nozzle.position(t0 + s * h)).norm() - 2.0 * l
+            };
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if g(mid) < 0.0 { lo = mid } else { hi = mid }
+            }
+            best = Some((t0 + h * 0.5 * (lo + hi), Force { release: true, freeze: None }));
+        }
+    }
+    if collector {
+        let hc = model.collector;
+        for k in 1..=n {
+            let (xa, xb) = (x0[3 * (k - 1)], x1[3 * (k - 1)]);
+            if model.beads.frozen[k - 1] || xb < hc || xa >= hc {
+                continue;
+            }
+            let tc = hermite_crossing(t0, t1, xa, x0[3 * n + 3 * (k - 1)], xb, x1[3 * n + 3 * (k - 1)], hc);
+            if best.is_none_or(|b| tc < b.0) {
+                best = Some((tc, Force { release: false, freeze: Some(k) }));
+            }
+        }
+    }
+    best
+}
+
+/// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)),
+/// and the located event `force` at `t1`.
+#[allow(clippy::too_many_arguments)]
+fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], [f64; 3])>, insertion: bool, collector: bool, force: Force) -> EventLog {
     let mut log = EventLog { lead: model.beads.id.last().copied(), ..EventLog::default() };
     let l = model.material.segment_length;
     if insertion && model.n() > 0 {
@@ -431,7 +659,7 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
         let r1 = JetModel::r(x, 1);
         let d = (r1 - r0).norm();
         if let Some(p) = model.pending {
-            if d >= 2.0 * l {
+            if d >= 2.0 * l || force.release {
                 // Release: the pending bead becomes bead 1.
                 let pos = model.pending_position(r0, r1);
                 let v1 = JetModel::v(x, n, 1);
@@ -463,14 +691,18 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
         let h = model.collector;
         let mut newly = false;
         for k in 1..=n {
-            if model.beads.frozen[k - 1] || x[3 * (k - 1)] < h {
+            // A located contact: bead k before any insertion shifted the indices.
+            let forced = force.freeze.is_some_and(|f| f + log.inserted.is_some() as usize == k);
+            if model.beads.frozen[k - 1] || (x[3 * (k - 1)] < h && !forced) {
                 continue;
             }
             // Same bead before the step: its index is unchanged unless a bead was inserted
             // (which shifts indices by one).
             let kp = if log.inserted.is_some() { k - 1 } else { k };
             let np = x_prev.len() / 7;
-            let tc = if kp >= 1 && kp <= np {
+            let tc = if forced {
+                t1
+            } else if kp >= 1 && kp <= np {
                 let x0 = x_prev[3 * (kp - 1)];
                 let v0 = x_prev[3 * np + 3 * (kp - 1)];
                 let x1 = x[3 * (k - 1)];
@@ -514,6 +746,71 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
         model.rebuild_noise();
     }
     log
+}
+
+/// Increment buffers of adaptive step attempts (resized at bead-set changes only).
+#[derive(Debug, Default)]
+struct StepBufs {
+    dw: Vec<f64>,
+    dz: Vec<f64>,
+    dw1: Vec<f64>,
+    dz1: Vec<f64>,
+    dw2: Vec<f64>,
+    dz2: Vec<f64>,
+}
+
+impl StepBufs {
+    fn resize(&mut self, m: usize) {
+        for v in [&mut self.dw, &mut self.dz, &mut self.dw1, &mut self.dz1, &mut self.dw2, &mut self.dz2] {
+            v.resize(m, 0.0);
+        }
+    }
+}
+
+/// One step attempt `[t0, t1]` of `sch` on `path`. A step-doubling scheme gets the two halves
+/// from the path (the midpoint is a point of the same path) and the whole step as their Chen
+/// composition `ΔW = ΔW₁ + ΔW₂`, `ΔZ = ΔZ₁ + ΔZ₂ + h₂ΔW₁` (methods.md §1.1).
+fn attempt(sch: &mut dyn Scheme<JetModel>, path: &mut dyn BrownianPath, model: &JetModel, x: &mut [f64], t0: f64, t1: f64, b: &mut StepBufs) -> Result<()> {
+    let m = model.diffusion().noise_dim();
+    let h = t1 - t0;
+    if sch.needs_halves() {
+        let tm = t0 + 0.5 * h;
+        if m > 0 {
+            path.increment(t0, tm, &mut b.dw1[..m], Some(&mut b.dz1[..m]))?;
+            path.increment(tm, t1, &mut b.dw2[..m], Some(&mut b.dz2[..m]))?;
+        }
+        let h2 = t1 - tm;
+        for j in 0..m {
+            b.dw[j] = b.dw1[j] + b.dw2[j];
+            b.dz[j] = b.dz1[j] + b.dz2[j] + h2 * b.dw1[j];
+        }
+        sch.set_halves(&scheme::Halves { h1: tm - t0, dw1: &b.dw1[..m], dz1: &b.dz1[..m], h2, dw2: &b.dw2[..m], dz2: &b.dz2[..m] });
+    } else if m > 0 {
+        path.increment(t0, t1, &mut b.dw[..m], Some(&mut b.dz[..m]))?;
+    }
+    sch.step(model, t0, h, x, &b.dw[..m], &b.dz[..m]);
+    Ok(())
+}
+
+/// The divergence error of a non-finite state, naming the bead and block.
+fn non_finite(model: &JetModel, x: &[f64], t: f64, h: f64) -> Result<()> {
+    if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        let n = model.n();
+        let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
+        return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t, h, component: i, value: v })));
+    }
+    Ok(())
+}
+
+/// The adaptive part of a run's state.
+struct AdaptiveRun {
+    cfg: JetAdaptive,
+    pi: PiConfig,
+    est: crate::study::Estimator,
+    ctl: PiController,
+    bufs: StepBufs,
+    attempts: u64,
+    rec: AdaptiveRecord,
 }
 
 /// Time-series columns.
@@ -595,6 +892,44 @@ fn run_inner(
     let total_steps = (end / cfg.dt).round() as u64;
     let mut t = 0.0;
     let mut frame = 0u64;
+    let mut ad = match &cfg.adaptive {
+        None => None,
+        Some(a) => {
+            a.validate()?;
+            if !matches!(cfg.path, JetPath::Tree { .. }) {
+                return Err(Error::invalid("--path", "grid", "adaptive steps need the exact Brownian tree (--path tree): a grid path cannot answer steps between its cells, nor retry a rejected step on the same path"));
+            }
+            if late.is_some() || snap_every.is_some() {
+                return Err(Error::invalid("[outputs]", scene.spec.name.clone(), "late observables and snapshots are sampled per fixed step and are not available with --adaptive yet; run to the first hit, or without [outputs] (use fixed steps for them)"));
+            }
+            let est = a.resolve(&cfg.scheme)?;
+            let h_max = a.h_max(&model);
+            let pi = PiConfig { h_max: HMax::Fixed(h_max), ..a.pi };
+            let norm = a.norm(&model)?;
+            let mut ctl = PiController::new(norm.clone(), pi)?;
+            ctl.reset(0.0, end);
+            let h0 = pi.h0.unwrap_or_else(|| initial_step(&model, 0.0, end, &x, &norm, &mut InitialStepScratch::new(x.len(), model.diffusion().noise_dim())));
+            if pi.h0.is_none() {
+                evals += INITIAL_STEP_DRIFT_EVALS;
+            }
+            ctl.set_initial_step(h0);
+            sch = cfg.scheme.build_estimating(&model, est)?;
+            let mut bufs = StepBufs::default();
+            bufs.resize(model.diffusion().noise_dim());
+            let rec = AdaptiveRecord {
+                estimator: est.name(),
+                accepted: 0,
+                rejected: 0,
+                events_located: 0,
+                h_smallest: f64::INFINITY,
+                h_largest: 0.0,
+                atol: a.atols(&model),
+                h_max,
+            };
+            Some(AdaptiveRun { cfg: *a, pi, est, ctl, bufs, attempts: 0, rec })
+        }
+    };
+    let mut next_print = cfg.print_every;
     // The loop runs in a closure so that whatever it has accumulated is written even when it
     // stops with an error (divergence, I/O): results already computed are never lost.
     let mut body = || -> Result<()> {
@@ -605,28 +940,123 @@ fn run_inner(
             write_frame(d, frame, &model, &x, 0.0)?;
             frame += 1;
         }
-        while steps < total_steps {
-            let t1 = (steps + 1) as f64 * cfg.dt;
-            let m = model.diffusion().noise_dim();
-            if m > 0 {
-                path.increment(t, t1, &mut dw, Some(&mut dz))?;
-            }
-            x_prev.clear();
-            x_prev.extend_from_slice(&x);
-            sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
-            if let Some(e) = sch.take_failure() {
-                return Err(e);
-            }
-            if let Some(c) = check.as_mut() {
-                c(&model, t, t1, &x_prev, &x)?;
-            }
-            evals += sch.drift_evals_per_step() as u64;
-            if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                let n = model.n();
-                let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
-                return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t: t1, h: cfg.dt, component: i, value: v })));
-            }
-            let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector);
+        loop {
+            let (t1, log) = if let Some(a) = ad.as_mut() {
+                // Adaptive step (methods.md §2): propose, attempt, judge; a rejected attempt is
+                // retried shorter on the same path (the tree's bridge inside what it revealed).
+                if t >= end {
+                    break;
+                }
+                if a.attempts >= a.cfg.max_steps {
+                    return Err(Error::MaxSteps { t, max_steps: a.cfg.max_steps });
+                }
+                a.attempts += 1;
+                let mut tn = a.ctl.propose(t);
+                // Never step past the end or an output time (methods.md §2.3; the controller
+                // leaves the cut to the loop); a proposal within 1e-9 h of either snaps to it.
+                let mut cap = end;
+                if series.is_some() && next_print > t && next_print < cap {
+                    cap = next_print;
+                }
+                if tn > cap - 1e-9 * (tn - t) {
+                    tn = cap;
+                }
+                x_prev.clear();
+                x_prev.extend_from_slice(&x);
+                attempt(sch.as_mut(), path.as_mut(), &model, &mut x, t, tn, &mut a.bufs)?;
+                evals += sch.drift_evals_per_step() as u64;
+                if let Some(e) = sch.take_failure() {
+                    x.copy_from_slice(&x_prev);
+                    if a.ctl.retry_failed(t, tn) {
+                        a.rec.rejected += 1;
+                        continue;
+                    }
+                    return Err(e);
+                }
+                let ok = a.ctl.judge(t, tn, &x_prev, &x, sch.error_estimate());
+                if let Some(e) = a.ctl.take_failure() {
+                    x.copy_from_slice(&x_prev);
+                    return Err(e);
+                }
+                if !ok {
+                    x.copy_from_slice(&x_prev);
+                    a.rec.rejected += 1;
+                    continue;
+                }
+                // Events inside the accepted step (methods.md §2.5): cut at the earliest, redo
+                // [t, t*] on the bridge of the same path, apply it at t*.
+                let mut t_acc = tn;
+                let mut force = Force::default();
+                if let Some((ts, f)) = locate_event(&model, &x_prev, &x, t, tn, insertion, collector) {
+                    let hh = tn - t;
+                    if ts > t + 1e-9 * hh && ts < tn - 1e-9 * hh {
+                        x.copy_from_slice(&x_prev);
+                        attempt(sch.as_mut(), path.as_mut(), &model, &mut x, t, ts, &mut a.bufs)?;
+                        evals += sch.drift_evals_per_step() as u64;
+                        if let Some(e) = sch.take_failure() {
+                            x.copy_from_slice(&x_prev);
+                            return Err(e);
+                        }
+                        t_acc = ts;
+                        a.rec.events_located += 1;
+                    }
+                    force = f;
+                }
+                if let Some(c) = check.as_mut() {
+                    c(&model, t, t_acc, &x_prev, &x)?;
+                }
+                non_finite(&model, &x, t_acc, t_acc - t)?;
+                a.rec.accepted += 1;
+                a.rec.h_smallest = a.rec.h_smallest.min(t_acc - t);
+                a.rec.h_largest = a.rec.h_largest.max(t_acc - t);
+                path.advance(t_acc);
+                let log = apply_events(&mut model, &mut x, &x_prev, t, t_acc, &mut contacts, insertion, collector, force);
+                if log.changed {
+                    // New bead set: scheme, keys, norm blocks and PI memory (methods.md §5.5); the
+                    // step size carries over.
+                    let h_next = a.ctl.propose(t_acc) - t_acc;
+                    sch = cfg.scheme.build_estimating(&model, a.est)?;
+                    path.set_keys(&keys(&model));
+                    a.bufs.resize(model.diffusion().noise_dim());
+                    a.ctl = PiController::new(a.cfg.norm(&model)?, a.pi)?;
+                    a.ctl.reset(t_acc, end);
+                    a.ctl.set_initial_step(h_next);
+                }
+                (t_acc, log)
+            } else {
+                if steps >= total_steps {
+                    break;
+                }
+                let t1 = (steps + 1) as f64 * cfg.dt;
+                let m = model.diffusion().noise_dim();
+                if m > 0 {
+                    path.increment(t, t1, &mut dw, Some(&mut dz))?;
+                }
+                x_prev.clear();
+                x_prev.extend_from_slice(&x);
+                sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
+                if let Some(e) = sch.take_failure() {
+                    return Err(e);
+                }
+                if let Some(c) = check.as_mut() {
+                    c(&model, t, t1, &x_prev, &x)?;
+                }
+                evals += sch.drift_evals_per_step() as u64;
+                if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                    let n = model.n();
+                    let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
+                    return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t: t1, h: cfg.dt, component: i, value: v })));
+                }
+                let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector, Force::default());
+                if log.changed {
+                    sch = cfg.scheme.build(&model)?;
+                    path.set_keys(&keys(&model));
+                    let m = model.diffusion().noise_dim();
+                    dw.resize(m, 0.0);
+                    dz.resize(m, 0.0);
+                }
+                (t1, log)
+            };
             if let Some(v) = log.inserted {
                 last_vn = v;
             }
@@ -634,13 +1064,6 @@ fn run_inner(
                 acc_vc += v;
                 acc_rc += r;
                 removed += 1;
-            }
-            if log.changed {
-                sch = cfg.scheme.build(&model)?;
-                path.set_keys(&keys(&model));
-                let m = model.diffusion().noise_dim();
-                dw.resize(m, 0.0);
-                dz.resize(m, 0.0);
             }
             steps += 1;
             t = t1;
@@ -680,18 +1103,29 @@ fn run_inner(
                     frame += 1;
                 }
             }
+            // Fixed steps print every `print_every_steps` steps; adaptive ones at the output
+            // times they were cut at.
+            let due = if ad.is_some() {
+                let d = t >= next_print * (1.0 - 1e-12);
+                while next_print <= t * (1.0 + 1e-12) {
+                    next_print += cfg.print_every;
+                }
+                d
+            } else {
+                steps % print_every_steps == 0
+            };
             if let Some(sr) = series.as_mut() {
                 let s = snapshot(&model, &x, t);
                 acc_lambda += s.lambda;
                 acc_vn += last_vn;
                 acc_n += 1;
-                if steps % print_every_steps == 0 {
+                if due {
                     let (vc, rc) = if removed > 0 { (acc_vc / removed as f64, acc_rc / removed as f64) } else { (0.0, 0.0) };
                     write_row(sr, &s, acc_lambda / acc_n as f64, acc_vn / acc_n as f64, vc, rc, removed)?;
                     (acc_lambda, acc_vn, acc_n, acc_vc, acc_rc, removed) = (0.0, 0.0, 0, 0.0, 0.0, 0);
                     progress(t);
                 }
-            } else if steps % print_every_steps == 0 {
+            } else if due {
                 progress(t);
             }
             if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_some() {
@@ -720,6 +1154,7 @@ fn run_inner(
         steps,
         phase,
         drift_evals: evals,
+        adaptive: ad.map(|a| a.rec),
         stationary: late.as_ref().and_then(|l| l.obs.stationary),
         late_samples: late.as_ref().map(|l| l.obs.samples),
         late: late.map(|l| l.obs),
