@@ -774,10 +774,13 @@ impl JetModel {
             if act.drag || act.lift {
                 let u = (vk - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
                 if act.drag {
-                    let base = d.drag_coefficient * s.len[k].powf(0.905);
+                    // l^0.905 |u|^p = exp(0.905 ln l + p ln|u|): two logarithms and one
+                    // exponential instead of two `powf`. u = 0 gives ln 0 = −∞ and exp(−∞) = 0,
+                    // as powf(0, p) does; l > 0 for a live segment.
+                    let (ll, lu) = (s.len[k].ln(), u.abs().ln());
                     let mag = match self.conventions.drag {
-                        DragLaw::EvenLegacy => base * u.abs().powf(1.19),
-                        DragLaw::Odd => base * u.abs().powf(0.19) * u,
+                        DragLaw::EvenLegacy => d.drag_coefficient * (0.905 * ll + 1.19 * lu).exp(),
+                        DragLaw::Odd => d.drag_coefficient * (0.905 * ll + 0.19 * lu).exp() * u,
                     };
                     f -= s.tan[k] * mag;
                 }
