@@ -6,7 +6,9 @@
 //! cargo test --release --test paper_table2 -- --ignored --nocapture
 //! ```
 //!
-//! (`JETSDE_TABLE2_TRAJECTORIES` and `JETSDE_TABLE2_CASES=1,3` shrink it.) Each of our means
+//! (`JETSDE_TABLE2_TRAJECTORIES`, `JETSDE_TABLE2_CASES=1,3` and `JETSDE_TABLE2_DT=1e-7` shrink
+//! it; on one Brownian path, case III's t_first at 1e-7 s is 3.5–3.9 µs earlier than at
+//! 1e-8 / 2e-8 s and λ 0.2 cm longer, a tenth of the ensemble spread.) Each of our means
 //! must lie within the paper's bar widened by the Monte-Carlo error of both sides:
 //! `|ours − paper| ≤ sd_paper + 1.96 √(se_ours² + (sd_paper/√10)²)`, where the paper's bar
 //! is the standard deviation over its ten trajectories (its caption) and `se_ours` ours over
@@ -31,8 +33,9 @@ fn table2_cases_within_the_papers_bars() {
     for (case, rows) in TABLE2.iter().filter(|(c, _)| cases.contains(c)) {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("experiments/scenes/paper-case-{case}.toml"));
         let sc = Scene::load(&path).unwrap();
-        let cfg = RunConfig::from_scene(&sc, None, None, Some("first-hit"), None).unwrap();
-        assert_eq!(cfg.dt, 1e-8);
+        let dt: Option<f64> = std::env::var("JETSDE_TABLE2_DT").ok().and_then(|s| s.parse().ok());
+        let cfg = RunConfig::from_scene(&sc, None, dt, Some("first-hit"), None).unwrap();
+        assert_eq!(cfg.dt, dt.unwrap_or(1e-8));
         assert!(matches!(cfg.stop, Stop::FirstHit { .. }));
         let out = std::env::temp_dir().join(format!("jetsde-table2-{case}-{}", std::process::id()));
         std::fs::create_dir_all(&out).unwrap();
