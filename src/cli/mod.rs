@@ -131,6 +131,8 @@ enum Command {
         /// Seed (default: the scene's run.seed).
         #[arg(long)]
         seed: Option<u64>,
+        #[command(flatten)]
+        stepping: dt::JetStepArgs,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -293,8 +295,8 @@ pub fn main() -> std::process::ExitCode {
         Some(Command::ImportJetspin { input, out, conventions, name, drop_unsupported }) => {
             import::import_jetspin(&input, &out, &conventions, name.as_deref(), drop_unsupported)
         }
-        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, out }) => {
-            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &out)
+        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, stepping, out }) => {
+            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, &out)
         }
     };
     match res {
@@ -588,6 +590,7 @@ fn showcase(out: &Path, paths: usize, seed: u64) -> Result<()> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_scene(
     scene: &Path,
     scheme: Option<&str>,
@@ -625,6 +628,7 @@ fn run_scene(
         "dt": cfg.dt,
         "seed": cfg.seed,
         "path": cfg.path,
+        "adaptive": cfg.adaptive,
         "nozzle_phase_rad": res.phase,
         "run": report::run_facts(start.elapsed().as_secs_f64()),
     });
@@ -698,14 +702,16 @@ fn scene_show(scene: &Path) -> Result<()> {
     Ok(())
 }
 
-fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, out: &Path) -> Result<()> {
+#[allow(clippy::too_many_arguments)]
+fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, stepping: &dt::JetStepArgs, out: &Path) -> Result<()> {
     use crate::jet::{run, scene::Scene};
     let start = Instant::now();
     if trajectories == 0 {
         return Err(Error::invalid("--trajectories", 0, "need at least 1"));
     }
     let sc = Scene::load(scene)?;
-    let cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some(until), seed)?;
+    let mut cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some(until), seed)?;
+    stepping.apply(&mut cfg)?;
     // A first-hit ensemble never opens the late window; that is the point of it, no note.
     if sc.spec.outputs.as_ref().is_some_and(|o| o.snapshots.is_some()) {
         eprintln!("note: [outputs.snapshots] is written by `jetsde run` only, not per ensemble trajectory");
@@ -723,6 +729,8 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         "dt": cfg.dt,
         "seed": cfg.seed,
         "until": until,
+        "path": cfg.path,
+        "adaptive": cfg.adaptive,
         "trajectories": trajectories,
         "run": report::run_facts(start.elapsed().as_secs_f64()),
     });
