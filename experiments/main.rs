@@ -15,6 +15,7 @@
 mod common;
 mod extreme;
 mod jet_compare;
+mod jet_paper;
 mod strong_orders;
 mod weak_orders;
 mod work_precision;
@@ -62,6 +63,12 @@ const EXPERIMENTS: &[Experiment] = &[
         plot: extreme::plot,
     },
     Experiment {
+        name: "jet_paper",
+        about: "the paper's Tables 2 and 3 and the data of its Figs. 3-8 (cases I-III)",
+        compute: jet_paper::compute,
+        plot: jet_paper::plot,
+    },
+    Experiment {
         name: "jet_compare",
         about: "scheme comparison on the jet: strong and weak error against h and run time, paper case and a stiff variant",
         compute: jet_compare::compute,
@@ -72,7 +79,7 @@ const EXPERIMENTS: &[Experiment] = &[
 /// Regenerate the paper's data (paper/data/*.csv, *.json) and figures (paper/figures/*.svg).
 ///
 /// Default: the quick tier of every experiment. Experiments: strong_orders, weak_orders,
-/// work_precision, extreme, jet_compare.
+/// work_precision, extreme, jet_paper, jet_compare.
 #[derive(Debug, Parser)]
 #[command(name = "experiments", about, long_about)]
 struct Args {

@@ -14,15 +14,9 @@
 //! is the standard deviation over its ten trajectories (its caption) and `se_ours` ours over
 //! √N. The comparison table is printed whatever the outcome.
 
+use jetsde::jet::paper::{TABLE2, table2_tolerance};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
-
-/// Table 2: (case, [(observable, paper mean, paper sd)]) in SI.
-const TABLE2: [(u32, [(&str, f64, f64); 4]); 3] = [
-    (1, [("t_first", 1.0385e-2, 8e-6), ("v_jet", 19.6, 0.2), ("lambda", 1.728, 0.002), ("tortuosity", 10.8, 0.1)]),
-    (2, [("t_first", 1.058e-2, 1e-5), ("v_jet", 19.3, 0.3), ("lambda", 1.944, 0.007), ("tortuosity", 12.1, 0.3)]),
-    (3, [("t_first", 1.101e-2, 2e-5), ("v_jet", 19.5, 0.4), ("lambda", 2.148, 0.008), ("tortuosity", 13.1, 0.4)]),
-];
 
 #[test]
 #[ignore = "heavy: ~17 min per case on 2 cores"]
@@ -42,11 +36,12 @@ fn table2_cases_within_the_papers_bars() {
         let res = run::ensemble(&sc, &cfg, trajectories, &out, &|| {}).unwrap();
         assert_eq!(res.hits.len() as u64, trajectories);
         println!("case {case} ({trajectories} trajectories, {} s step):", cfg.dt);
-        for (name, paper, sd_paper) in rows {
+        for pb in rows {
+            let (name, paper, sd_paper) = (pb.observable, pb.mean, pb.sd);
             let v: Vec<f64> = res
                 .hits
                 .iter()
-                .map(|h| match *name {
+                .map(|h| match name {
                     "t_first" => h.1.t_first,
                     "v_jet" => h.1.v_jet,
                     "lambda" => h.1.lambda,
@@ -54,7 +49,7 @@ fn table2_cases_within_the_papers_bars() {
                 })
                 .collect();
             let s = run::mean_sd(&v);
-            let tol = sd_paper + 1.96 * (s.se.powi(2) + (sd_paper / 10f64.sqrt()).powi(2)).sqrt();
+            let tol = table2_tolerance(sd_paper, s.se);
             let ok = (s.mean - paper).abs() <= tol;
             println!("  {name:10} ours {:.5e} ± {:.1e} (se {:.1e})  paper {paper:.5e} ± {sd_paper:.1e}  |Δ| {:.1e} ≤ {tol:.1e}: {}", s.mean, s.sd, s.se, (s.mean - paper).abs(), if ok { "ok" } else { "NO" });
             if !ok {

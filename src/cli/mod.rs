@@ -133,6 +133,15 @@ enum Command {
         seed: Option<u64>,
         #[command(flatten)]
         stepping: dt::JetStepArgs,
+        /// Also write each trajectory's time series (DIR/series/trajectory_NNNN.csv, the
+        /// columns of `jetsde run`'s timeseries.csv) and their mean and SD at every print time
+        /// (DIR/mean_series.csv: <λ(t)>, <Λ(t)>, <υ(t)> of the leading bead, the paper's
+        /// Figs. 3 and 4).
+        #[arg(long)]
+        series: bool,
+        /// Time-series interval in seconds with --series.
+        #[arg(long, default_value_t = 1e-4, requires = "series")]
+        print_every: f64,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -295,8 +304,9 @@ pub fn main() -> std::process::ExitCode {
         Some(Command::ImportJetspin { input, out, conventions, name, drop_unsupported }) => {
             import::import_jetspin(&input, &out, &conventions, name.as_deref(), drop_unsupported)
         }
-        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, stepping, out }) => {
-            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, &out)
+        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, stepping, series, print_every, out }) => {
+            let series = series.then_some(print_every);
+            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, series, &out)
         }
     };
     match res {
@@ -703,7 +713,7 @@ fn scene_show(scene: &Path) -> Result<()> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, stepping: &dt::JetStepArgs, out: &Path) -> Result<()> {
+fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, stepping: &dt::JetStepArgs, series: Option<f64>, out: &Path) -> Result<()> {
     use crate::jet::{run, scene::Scene};
     let start = Instant::now();
     if trajectories == 0 {
@@ -718,7 +728,14 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     }
     make_dir(out)?;
     let pb = Progress::bar(trajectories, format!("{} x{}", sc.spec.name, trajectories));
-    let res = run::ensemble(&sc, &cfg, trajectories, out, &|| pb.inc(1));
+    if let Some(p) = series {
+        if !(p > 0.0 && p.is_finite()) {
+            return Err(Error::invalid("--print-every", p, "must be a positive interval in seconds"));
+        }
+        cfg.print_every = p;
+    }
+    let opts = run::EnsembleOutputs { series: series.is_some() };
+    let res = run::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
     pb.finish();
     let res = res?;
     let meta = serde_json::json!({
@@ -732,6 +749,7 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         "path": cfg.path,
         "adaptive": cfg.adaptive,
         "trajectories": trajectories,
+        "series_print_every": series,
         "run": report::run_facts(start.elapsed().as_secs_f64()),
     });
     report::write_json(out.join("meta.json"), &meta)?;

@@ -1,8 +1,12 @@
 //! The electrospinning jet model (Lauricella, Pisignano & Succi 2016), as JETSPIN computes it
 //! (`../shared/spec/model.md`).
 //!
-//! Status: parameters, conventions and scene files ([`params`], [`scene`]) and the Coulomb
-//! kernel ([`coulomb`]) are in place; the drift, the events and the legacy scheme follow.
+//! Parameters and conventions ([`params`]), scene files ([`scene`]), the drift and its
+//! terms ([`model`], [`coulomb`]), JETSPIN's scheme ([`legacy`]) and the implicit one
+//! ([`imex`]), runs and ensembles with their events ([`run`]), observables
+//! ([`observables`], [`export`]), the stability guard ([`diagnose`]), the scheme comparison
+//! ([`compare`]), JETSPIN input import ([`import`]) and the paper's published tables
+//! ([`paper`]).
 
 pub mod compare;
 pub mod coulomb;
@@ -13,6 +17,7 @@ pub mod import;
 pub mod legacy;
 pub mod model;
 pub mod observables;
+pub mod paper;
 pub mod params;
 pub mod run;
 pub mod scene;

@@ -257,6 +257,9 @@ pub struct RunConfig {
     /// Adaptive time stepping (`None`: fixed steps `dt`). Needs a [`JetPath::Tree`]; `dt`
     /// is then unused.
     pub adaptive: Option<JetAdaptive>,
+    /// Where the time series ([`SERIES_HEADER`], a row every `print_every`) is written;
+    /// `None`: `OUT/timeseries.csv` when the run has an output directory, else nowhere.
+    pub series_file: Option<std::path::PathBuf>,
 }
 
 /// Adaptive stepping of a jet run (methods.md §2): PI control (§2.3) of the weighted RMS
@@ -402,6 +405,7 @@ impl Default for RunConfig {
             print_every: 1e-4,
             path: JetPath::Grid,
             adaptive: None,
+            series_file: None,
         }
     }
 }
@@ -434,6 +438,7 @@ impl RunConfig {
             print_every: 1e-4,
             path: JetPath::Grid,
             adaptive: None,
+            series_file: None,
         })
     }
 }
@@ -865,9 +870,10 @@ fn run_inner(
         }
         _ => None,
     };
-    let mut series = match out {
-        Some(dir) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
-        None => None,
+    let mut series = match (&cfg.series_file, out) {
+        (Some(f), _) => Some(CsvOut::create(f, SERIES_HEADER)?),
+        (None, Some(dir)) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
+        (None, None) => None,
     };
     let end = match cfg.stop {
         Stop::FirstHit { max_time } => max_time,
@@ -1244,7 +1250,93 @@ pub struct EnsembleResult {
 /// when present, of the stationary ones (Table 3; see [`super::observables`] for how the SD is
 /// defined there).
 pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<EnsembleResult> {
+    ensemble_with(scene, cfg, trajectories, out, EnsembleOutputs::default(), progress)
+}
+
+/// Optional outputs of [`ensemble_with`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EnsembleOutputs {
+    /// Each trajectory's time series (a row every `print_every`, [`SERIES_HEADER`]) in
+    /// `OUT/series/trajectory_NNNN.csv`, written as it runs, and at the end
+    /// `OUT/mean_series.csv` ([`MEAN_SERIES_HEADER`]): mean and SD over the trajectories of
+    /// the instantaneous λ, Λ, leading-bead speed, full aperture and bead count at every print
+    /// time (the paper's time-dependent means `<λ(t)>`, `<Λ(t)>`, `<υ(t)>`, its Figs. 3 and
+    /// 4). A trajectory contributes at the print times it reached: in a first-hit ensemble
+    /// the late rows average only the trajectories still flying (the `trajectories` column
+    /// says how many).
+    pub series: bool,
+}
+
+/// Header of `mean_series.csv`.
+pub const MEAN_SERIES_HEADER: &[&str] = &[
+    "t", "trajectories", "lambda_mean", "lambda_sd", "tortuosity_mean", "tortuosity_sd", "speed_lead_mean", "speed_lead_sd",
+    "theta_full_deg_mean", "theta_full_deg_sd", "n_mean",
+];
+
+/// The per-trajectory series file of trajectory `i` under an ensemble's output directory.
+pub fn series_path(out: &Path, i: u64) -> std::path::PathBuf {
+    out.join("series").join(format!("trajectory_{i:04}.csv"))
+}
+
+/// Average the per-trajectory series of `ids` (as [`EnsembleOutputs::series`] wrote them)
+/// row by row into `OUT/mean_series.csv`. Rows are matched by index, so every trajectory
+/// must print at the same times (same `dt` and `print_every`): a time that differs by more
+/// than 1e-9 relative is an error naming the file.
+pub fn write_mean_series(out: &Path, ids: &[u64]) -> Result<()> {
+    // Columns of SERIES_HEADER used here: t, n, speed_lead, lambda, tortuosity, theta_full_deg.
+    const COLS: [&str; 6] = ["t", "n", "speed_lead", "lambda", "tortuosity", "theta_full_deg"];
+    let idx: Vec<usize> = COLS.iter().map(|c| SERIES_HEADER.iter().position(|h| h == c).expect("series column")).collect();
+    // acc[row] = (t, count, Σ and Σ² of λ, Λ, speed, Θ, Σ n)
+    let mut acc: Vec<(f64, u64, [f64; 4], [f64; 4], f64)> = Vec::new();
+    for &i in ids {
+        let f = series_path(out, i);
+        let mut rd = csv::Reader::from_path(&f).map_err(|e| Error::invalid(f.display().to_string(), "read", e.to_string()))?;
+        for (k, rec) in rd.records().enumerate() {
+            let rec = rec.map_err(|e| Error::invalid(f.display().to_string(), format!("row {}", k + 2), e.to_string()))?;
+            let get = |j: usize| -> Result<f64> {
+                rec.get(idx[j]).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
+                    Error::invalid(f.display().to_string(), format!("row {} column {}", k + 2, COLS[j]), "not a number")
+                })
+            };
+            let (t, n, vals) = (get(0)?, get(1)?, [get(3)?, get(4)?, get(2)?, get(5)?]);
+            if k == acc.len() {
+                acc.push((t, 0, [0.0; 4], [0.0; 4], 0.0));
+            } else if (acc[k].0 - t).abs() > 1e-9 * t.abs().max(1e-300) {
+                return Err(Error::invalid(f.display().to_string(), format!("row {} t = {t}", k + 2), format!("other trajectories print at t = {} here; the series of an ensemble must share dt and print_every", acc[k].0)));
+            }
+            let a = &mut acc[k];
+            a.1 += 1;
+            for j in 0..4 {
+                a.2[j] += vals[j];
+                a.3[j] += vals[j] * vals[j];
+            }
+            a.4 += n;
+        }
+    }
+    let mut w = CsvOut::create(out.join("mean_series.csv"), MEAN_SERIES_HEADER)?;
+    for (t, c, s, s2, n) in acc {
+        let cf = c as f64;
+        let mut cells = vec![num(t), c.to_string()];
+        for j in 0..4 {
+            let m = s[j] / cf;
+            // Sample SD from the sums; clamp the rounding residue of a zero variance at 0.
+            let sd = if c > 1 { ((s2[j] - cf * m * m) / (cf - 1.0)).max(0.0).sqrt() } else { f64::NAN };
+            cells.push(num(m));
+            cells.push(num(sd));
+        }
+        cells.push(num(n / cf));
+        w.row(cells)?;
+    }
+    w.flush()
+}
+
+/// [`ensemble`] with optional outputs.
+pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, opts: EnsembleOutputs, progress: &(dyn Fn() + Sync)) -> Result<EnsembleResult> {
     use rayon::prelude::*;
+    if opts.series {
+        let d = out.join("series");
+        std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+    }
     let csv = std::sync::Mutex::new(CsvOut::create(out.join("first_hit.csv"), FIRST_HIT_HEADER)?);
     let late_on = matches!(cfg.stop, Stop::Time(_)) && scene.spec.outputs.as_ref().is_some_and(|o| o.has_late());
     let stat_csv = match late_on && scene.spec.outputs.as_ref().is_some_and(|o| o.stationary.is_some()) {
@@ -1265,6 +1357,9 @@ pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, p
         .map(|i| {
             let mut c = cfg.clone();
             c.trajectory = i;
+            if opts.series {
+                c.series_file = Some(series_path(out, i));
+            }
             let write_hit = |f: &FirstHit, phase: f64| -> Result<()> {
                 let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
                 w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x), num(f.t_any)])?;
@@ -1303,6 +1398,9 @@ pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, p
     // Whatever finished is written even if another trajectory failed.
     if let Some(l) = &late {
         l.write(out, &scene.spec.name)?;
+    }
+    if opts.series {
+        write_mean_series(out, &done.iter().map(|d| d.0).collect::<Vec<_>>())?;
     }
     let hits: Vec<(u64, FirstHit, f64)> = done.iter().filter_map(|(i, f, p, _)| f.map(|f| (*i, f, *p))).collect();
     let mut summary = CsvOut::create(out.join("summary.csv"), &["observable", "unit", "mean", "sd", "se", "trajectories", "samples"])?;
