@@ -53,6 +53,9 @@ fn measure() {
         let mut out = vec![0.0; x0.len()];
         let mut names = vec!["drift".to_string()];
         let mut schemes = jet::schemes(&m);
+        // The plain three-evaluation legacy step (a± by two independent drifts), next to the
+        // shared one: the gain of sharing the supporting values' position-only work.
+        schemes.insert(1, ("legacy-jetspin-plain".into(), Box::new(jetsde::jet::legacy::LegacyJetspin::plain(&m))));
         names.extend(schemes.iter().map(|(s, _)| s.clone()));
         // One call of variant v (0: the drift, then the schemes).
         let mut call = |v: usize| {

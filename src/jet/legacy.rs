@@ -18,7 +18,14 @@
 //! on T11. Deterministically it is a second-order Runge–Kutta method.
 //!
 //! # Cost
-//! Three full drift evaluations plus one stress-rate evaluation (no Coulomb) per step. Under
+//! Three drift evaluations plus one stress-rate evaluation (no Coulomb) per step, but only two
+//! Coulomb sums and two geometry passes: `Υ₊` and `Υ₋` have the same positions and stresses
+//! (only the velocities differ, by `±b√h`), so `a₊` and `a₋` share everything that reads
+//! positions alone — lengths, tangents, cross-sections, curvature, the Coulomb sum, gravity,
+//! field, the viscoelastic and surface-tension forces — and differ only in drag, lift, `l̇` and
+//! the stress rates (`JetModel::drift_pair`). Without noise (`b = 0`) `Υ₊ = Υ₋` and `a₋` is a
+//! copy of `a₊`. Both give the same values as the plain three-evaluation form (kept as
+//! [`LegacyJetspin::plain`] for the test in tests/legacy.rs). Under
 //! Kelvin–Voigt the stress rate needs the accelerations at the corrector state, so it is a
 //! fourth full drift evaluation (JETSPIN itself refuses Kelvin–Voigt with this integrator;
 //! jetsde allows it because Kelvin–Voigt is refused with noise, where this scheme reduces to a
@@ -65,10 +72,15 @@ pub struct LegacyJetspin {
     ap: Vec<f64>,
     am: Vec<f64>,
     y: Vec<f64>,
+    /// `Υ₋` (`y` holds `Υ₊`).
+    ym: Vec<f64>,
     b: Vec<f64>,
     srate: Vec<f64>,
     /// Kelvin–Voigt stress: the corrector's stress rate is a full drift evaluation.
     kv: bool,
+    /// `a±` by `JetModel::drift_pair` (and `a₋ = a₊` without noise); `false` is the plain
+    /// form, two independent drift evaluations.
+    shared: bool,
 }
 
 impl LegacyJetspin {
@@ -80,10 +92,19 @@ impl LegacyJetspin {
             ap: vec![0.0; d],
             am: vec![0.0; d],
             y: vec![0.0; d],
+            ym: vec![0.0; d],
             b: vec![0.0; d],
             srate: vec![0.0; model.n()],
             kv: model.terms.viscoelastic == Some(StressModel::KelvinVoigt),
+            shared: true,
         }
+    }
+
+    /// The plain form: `a₊` and `a₋` by two full, independent drift evaluations (three Coulomb
+    /// sums per step). The reference for the shared form's test; not for production use.
+    #[doc(hidden)]
+    pub fn plain(model: &JetModel) -> Self {
+        LegacyJetspin { shared: false, ..Self::new(model) }
     }
 }
 
@@ -108,18 +129,39 @@ impl Scheme<JetModel> for LegacyJetspin {
         }
         model.drift(t, x, &mut self.f0);
         let sh = h.sqrt();
-        for sign in [1.0, -1.0] {
-            for i in 0..rv {
-                self.y[i] = x[i] + h * self.f0[i];
+        if self.shared {
+            // Υ₊ into y, Υ₋ into ym: the same positions and stresses, velocities ± b√h.
+            for i in (0..rv).chain(sv..x.len()) {
+                let v = x[i] + h * self.f0[i];
+                self.y[i] = v;
+                self.ym[i] = v;
             }
             for i in rv..sv {
-                self.y[i] = x[i] + h * self.f0[i] + sign * self.b[i] * sh;
+                let v = x[i] + h * self.f0[i];
+                self.y[i] = v + self.b[i] * sh;
+                self.ym[i] = v + -self.b[i] * sh;
             }
-            for i in sv..x.len() {
-                self.y[i] = x[i] + h * self.f0[i];
+            if self.b.iter().any(|&b| b != 0.0) {
+                model.drift_pair(t + h, &self.y, &self.ym, &mut self.ap, &mut self.am);
+            } else {
+                // Υ₊ = Υ₋ (up to the sign of a zero velocity, which changes no value of the step).
+                model.drift(t + h, &self.y, &mut self.ap);
+                self.am.copy_from_slice(&self.ap);
             }
-            let out = if sign > 0.0 { &mut self.ap } else { &mut self.am };
-            model.drift(t + h, &self.y, out);
+        } else {
+            for sign in [1.0, -1.0] {
+                for i in 0..rv {
+                    self.y[i] = x[i] + h * self.f0[i];
+                }
+                for i in rv..sv {
+                    self.y[i] = x[i] + h * self.f0[i] + sign * self.b[i] * sh;
+                }
+                for i in sv..x.len() {
+                    self.y[i] = x[i] + h * self.f0[i];
+                }
+                let out = if sign > 0.0 { &mut self.ap } else { &mut self.am };
+                model.drift(t + h, &self.y, out);
+            }
         }
         // Velocities, then positions by the trapezoid with the new velocity; dw/dz column j
         // drives row 3n + j. Frozen beads keep their state (their stored velocity is the

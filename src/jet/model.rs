@@ -45,7 +45,7 @@ use std::sync::Mutex;
 
 use nalgebra::Vector3;
 
-use super::coulomb::{Coulomb, Kernel};
+use super::coulomb::{Coulomb, Kernel, SYM_SPLIT_MIN};
 use super::params::{
     Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
 };
@@ -211,6 +211,8 @@ struct Scratch {
     /// `√area` per segment: read twice per bead (mean area) and for the radius.
     sarea: Vec<f64>,
     kappa_c: Vec<V3>,
+    /// Per bead, the sum of the velocity-independent forces (`JetModel::position_part`).
+    fpos: Vec<V3>,
     cx: Vec<f64>,
     cy: Vec<f64>,
     cz: Vec<f64>,
@@ -444,7 +446,7 @@ impl JetModel {
         for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
             grow(v, n + 2);
         }
-        for v in [&mut s.tan, &mut s.kappa_c] {
+        for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
             if v.len() < n + 2 {
                 v.resize(n + 2, V3::zeros());
             }
@@ -610,9 +612,37 @@ impl JetModel {
     /// `drift` is `drift_with(.., TermMask::ALL)`; the splittings use the parts, so that no
     /// force formula exists twice. Allocation-free like the drift.
     pub(crate) fn drift_with(&self, t: f64, x: &[f64], out: &mut [f64], mask: TermMask) {
-        let n = self.n();
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
+        let act = self.position_part(t, x, mask, s);
+        self.velocity_part(t, x, out, &act, s);
+    }
+
+    /// The full drift at two states that differ only in their velocities,
+    /// `out_p = a(t, x_p)` and `out_m = a(t, x_m)`: the legacy step's supporting values
+    /// `Υ±` (legacy.rs). Everything that reads only positions and stresses — the geometry
+    /// (lengths, tangents, cross-sections, curvature), the Coulomb sum and the gravity, field,
+    /// viscoelastic and surface-tension forces — is computed once, from `x_p`; the drag, the
+    /// lift, `l̇` and the stress rates, which read velocities, once per state. Each output
+    /// equals the corresponding [`Sde::drift`] call as `f64` values (every value goes through
+    /// the same operations in the same order; tests/legacy.rs). The position and stress rows
+    /// of `x_m` are not read: they must equal `x_p`'s. Allocation-free like the drift.
+    pub(crate) fn drift_pair(&self, t: f64, x_p: &[f64], x_m: &[f64], out_p: &mut [f64], out_m: &mut [f64]) {
+        let n = self.n();
+        debug_assert!(x_p[..3 * n] == x_m[..3 * n] && x_p[6 * n..] == x_m[6 * n..], "drift_pair: states differ off the velocities");
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        let act = self.position_part(t, x_p, TermMask::ALL, s);
+        self.velocity_part(t, x_p, out_p, &act, s);
+        self.velocity_part(t, x_m, out_m, &act, s);
+    }
+
+    /// The part of the drift that reads only positions and stresses: the geometry of segments
+    /// `1..=N` (no `l̇`), the curvature vectors, the Coulomb sum, and per free bead the sum of
+    /// the velocity-independent forces (gravity, field, Coulomb, viscoelastic, surface tension,
+    /// in that order) into `s.fpos`. Returns the terms this evaluation includes.
+    fn position_part(&self, t: f64, x: &[f64], mask: TermMask, s: &mut Scratch) -> Terms {
+        let n = self.n();
         // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
         let resize = |v: &mut Vec<f64>, len: usize| {
             if v.len() < len {
@@ -622,39 +652,35 @@ impl JetModel {
         for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
             resize(v, n + 2);
         }
-        if s.tan.len() < n + 2 {
-            s.tan.resize(n + 2, V3::zeros());
-            s.kappa_c.resize(n + 2, V3::zeros());
+        for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
+            if v.len() < n + 2 {
+                v.resize(n + 2, V3::zeros());
+            }
         }
         let m = &self.material;
         let d = &self.derived;
         let r0 = self.nozzle.position(t);
-        let v0 = self.nozzle.velocity(t);
         // Geometry of segments 1..=N (index k), computed once per evaluation for every term
         // that reads it; a scene with none of them (e.g. gravity and field only, or the
         // inverse-square Coulomb sum, which needs no radii) skips it.
-        let tm = &self.terms;
-        let geometry = tm.viscoelastic.is_some() || tm.surface_tension || tm.drag || tm.lift || (tm.coulomb && self.coulomb.law() == CoulombLaw::Softened);
+        let geometry = self.needs_geometry();
         for k in (1..=n).filter(|_| geometry) {
-            let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
+            let rp = if k == 1 { r0 } else { Self::r(x, k - 1) };
             let e = Self::r(x, k) - rp;
             let l = e.norm();
             // One division per segment (nalgebra's `e / l` divides each component).
             let il = 1.0 / l;
-            let tk = e * il;
             s.len[k] = l;
-            s.tan[k] = tk;
-            s.ldot[k] = (Self::v(x, n, k) - vp).dot(&tk);
+            s.tan[k] = e * il;
             let area = self.beads.volume[k - 1] * il;
             s.area[k] = area;
             s.sarea[k] = area.sqrt();
         }
         let pending_r = self.pending.map(|_| self.pending_position(r0, if n > 0 { Self::r(x, 1) } else { r0 }));
-        // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
         // The force terms this evaluation includes.
         let act = self.terms.masked(mask);
-        let curv = act.surface_tension || act.lift;
-        if curv {
+        // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
+        if act.surface_tension || act.lift {
             for k in 1..n {
                 let up = if k == 1 { pending_r.unwrap_or(r0) } else { Self::r(x, k - 1) };
                 s.kappa_c[k] = Self::curvature_vector(Self::r(x, k + 1), Self::r(x, k), up);
@@ -692,9 +718,9 @@ impl JetModel {
             }
             let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
             let (fx, fy, fz) = (&mut s.fx[..np], &mut s.fy[..np], &mut s.fz[..np]);
-            // Threads from 150 beads (the symmetric kernel's SYM_SPLIT_MIN; 1.3× at 150, 1.7× at
-            // 200 on two free cores, benches/README.md); bit-identical to the serial sum either way.
-            let res = if np >= 150 {
+            // Threads from the symmetric kernel's SYM_SPLIT_MIN points on (coulomb.rs,
+            // "Threads"); bit-identical to the serial sum either way.
+            let res = if np >= SYM_SPLIT_MIN {
                 self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz)
             } else {
                 self.coulomb.forces(cx, cy, cz, cq, ca, fx, fy, fz)
@@ -711,10 +737,72 @@ impl JetModel {
                 s.fz[k - 1] = s.fz[off + k - 1];
             }
         }
+        if self.stretch.is_some() {
+            return act; // prescribed motion, no forces (module docs)
+        }
         let sig = |k: usize| {
             let v = x[6 * n + k - 1];
             if self.clip { v.max(0.0) } else { v }
         };
+        for k in 1..=n {
+            if self.beads.frozen[k - 1] {
+                continue;
+            }
+            let mk = self.beads.mass[k - 1];
+            let qk = self.beads.charge[k - 1];
+            let mut f = V3::zeros();
+            if let Some(g) = act.gravity {
+                f.x += mk * g;
+            }
+            if let Some(e0) = act.field {
+                f.x += qk * e0;
+            }
+            if act.coulomb {
+                f += V3::new(s.fx[k - 1], s.fy[k - 1], s.fz[k - 1]) * COULOMB_K;
+            }
+            if act.viscoelastic.is_some() {
+                f -= s.tan[k] * (s.area[k] * sig(k));
+                if k < n {
+                    f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
+                }
+            }
+            if act.surface_tension && k < n {
+                f += s.kappa_c[k] * (m.surface_tension * Self::mean_area(s, k));
+            }
+            s.fpos[k] = f;
+        }
+        act
+    }
+
+    /// Whether a present term reads the geometry pass (lengths, tangents, radii).
+    fn needs_geometry(&self) -> bool {
+        let tm = &self.terms;
+        tm.viscoelastic.is_some() || tm.surface_tension || tm.drag || tm.lift || (tm.coulomb && self.coulomb.law() == CoulombLaw::Softened)
+    }
+
+    /// Mean cross-section `S_k = (√A_k + √A_{k+1})²/4` of bead `k < N`.
+    #[inline]
+    fn mean_area(s: &Scratch, k: usize) -> f64 {
+        let sm = s.sarea[k] + s.sarea[k + 1];
+        0.25 * (sm * sm)
+    }
+
+    /// The rest of the drift at `x`, after [`JetModel::position_part`] at a state with the same
+    /// positions and stresses: `l̇`, the velocity rows (`s.fpos` plus drag and lift, over the
+    /// mass), the position rows and the stress rates.
+    fn velocity_part(&self, t: f64, x: &[f64], out: &mut [f64], act: &Terms, s: &mut Scratch) {
+        let n = self.n();
+        let m = &self.material;
+        let d = &self.derived;
+        let r0 = self.nozzle.position(t);
+        let v0 = self.nozzle.velocity(t);
+        // l̇ of segments 1..=N: only the stress rates read it.
+        if self.terms.viscoelastic.is_some() {
+            for k in 1..=n {
+                let vp = if k == 1 { v0 } else { Self::v(x, n, k - 1) };
+                s.ldot[k] = (Self::v(x, n, k) - vp).dot(&s.tan[k]);
+            }
+        }
         let (uflow, rho_a) = self.air.map_or((0.0, 0.0), |a| (a.velocity, a.density));
         let lift_len = |k: usize| match self.conventions.lift_length {
             LiftLength::Segment => s.len[k],
@@ -745,32 +833,7 @@ impl JetModel {
                 continue;
             }
             let mk = self.beads.mass[k - 1];
-            let qk = self.beads.charge[k - 1];
-            let mut f = V3::zeros();
-            if let Some(g) = act.gravity {
-                f.x += mk * g;
-            }
-            if let Some(e0) = act.field {
-                f.x += qk * e0;
-            }
-            if act.coulomb {
-                f += V3::new(s.fx[k - 1], s.fy[k - 1], s.fz[k - 1]) * COULOMB_K;
-            }
-            if act.viscoelastic.is_some() {
-                f -= s.tan[k] * (s.area[k] * sig(k));
-                if k < n {
-                    f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
-                }
-            }
-            let mean_area = if k < n {
-                let sm = s.sarea[k] + s.sarea[k + 1];
-                0.25 * (sm * sm)
-            } else {
-                0.0
-            };
-            if act.surface_tension && k < n {
-                f += s.kappa_c[k] * (m.surface_tension * mean_area);
-            }
+            let mut f = s.fpos[k];
             if act.drag || act.lift {
                 let u = (vk - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
                 if act.drag {
@@ -785,7 +848,7 @@ impl JetModel {
                     f -= s.tan[k] * mag;
                 }
                 if act.lift && k < n {
-                    f -= s.kappa_c[k] * (rho_a * mean_area * lift_len(k) * u * u);
+                    f -= s.kappa_c[k] * (rho_a * Self::mean_area(s, k) * lift_len(k) * u * u);
                 }
             }
             let acc = f / mk;
