@@ -858,9 +858,9 @@ fn dt_command_end_to_end_and_its_step_meets_the_target_on_new_paths() {
     println!("independent run at n = {n}: error {:.4e} ± {:.1e}", pt.error, pt.se);
     assert!(pt.error <= 1e-2, "independent error {} at the recommended h", pt.error);
 
-    // The jet is not there yet, and bad input is an error, not a panic.
+    // Bad input is an error, not a panic (jet scenes: tests/dt_scene.rs).
     let out = jetsde().args(["dt", "--scene", "x.toml", "--scheme", "sra3", "--tol", "1e-3", "--out"]).arg(&dir).output().unwrap();
-    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("not available yet"));
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("x.toml"));
     let out = jetsde().args(["dt", "--problem", "ou", "--scheme", "em", "--tol", "-1", "--out"]).arg(&dir).output().unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--tol"));
     let out = jetsde().args(["dt", "--problem", "ou", "--scheme", "em", "--tol", "1e-3", "--observable", "x7", "--out"]).arg(&dir).output().unwrap();

@@ -18,26 +18,66 @@ pub(super) struct DtArgs {
     /// Catalogue problem (see `jetsde list`).
     #[arg(long, required_unless_present = "scene", conflicts_with = "scene")]
     problem: Option<String>,
-    /// A jet scene (not yet supported: the jet's events inside adaptive steps come later).
+    /// A jet scene: the strong error of the first-hit observables t_first and λ(t_first),
+    /// relative (|q_h − q_ref|/|q_ref| per path), against a fine fixed-step reference on the
+    /// same exact Brownian tree path; the scene's [outputs] are dropped.
     #[arg(long)]
     scene: Option<PathBuf>,
-    /// Scheme (see `jetsde list`).
+    /// Scheme (see `jetsde list`; for --scene also legacy-jetspin, imex[:θ], baoab-j, …).
     #[arg(long)]
     scheme: String,
-    /// Target error E: the recommended step's error must have a 95 % CI upper end ≤ E.
-    #[arg(long)]
-    tol: f64,
+    /// Target error E: the recommended step's error must have a 95 % CI upper end ≤ E. With
+    /// --scene a relative error, one for every observable (`1e-3`) or one each
+    /// (`t_first=5e-4,lambda=2e-3`).
+    #[arg(long, allow_hyphen_values = true)]
+    tol: String,
     /// strong (pathwise error against the exact or a fine reference on the same path) or weak
-    /// (error of an exact moment).
+    /// (error of an exact moment; not with --scene).
     #[arg(long, value_enum, default_value_t = Kind::Strong)]
     kind: Kind,
     /// The controlled quantity: strong `norm` (default) or a component `x0`, `x1`, …; weak a
-    /// target name such as `E[x0^2]` (see `jetsde list`), or `all` (default).
+    /// target name such as `E[x0^2]` (see `jetsde list`), or `all` (default). With --scene:
+    /// `t_first`, `lambda` or `t_first,lambda` (default: both).
     #[arg(long)]
     observable: Option<String>,
-    /// Paths per error estimate.
-    #[arg(long, default_value_t = 1000)]
-    paths: usize,
+    /// Paths per error estimate [default: 1000; 12 with --scene].
+    #[arg(long)]
+    paths: Option<usize>,
+    /// --scene: the ladder of fixed steps in seconds.
+    #[arg(long, value_delimiter = ',', default_value = "8e-7,4e-7,2e-7,1e-7")]
+    dts: Vec<f64>,
+    /// --scene: scheme of the adaptive-tolerance search [default: --scheme].
+    #[arg(long)]
+    adaptive_scheme: Option<String>,
+    /// --scene: reference scheme [default: --scheme].
+    #[arg(long)]
+    reference: Option<String>,
+    /// --scene: reference step in seconds [default: the finest --dts / 4].
+    #[arg(long)]
+    reference_dt: Option<f64>,
+    /// --scene: paths on which the reference is also run at half its step (its own error).
+    #[arg(long, default_value_t = 2)]
+    reference_check_paths: usize,
+    /// --scene: lattice cell of the Brownian tree in seconds [default: the coarsest dyadic
+    /// cell ≤ 1e-9 s on which every fixed step lands].
+    #[arg(long)]
+    tree_cell: Option<f64>,
+    /// --scene: first adaptive tolerance probed (dimensionless, as `jetsde run --tol`).
+    #[arg(long, default_value_t = 1e-3)]
+    tol_start: f64,
+    /// --scene: bisections of log tol after bracketing the adaptive tolerance.
+    #[arg(long, default_value_t = 2)]
+    tol_bisections: usize,
+    /// --scene: re-test the recommended step and the chosen tolerance on N independent paths
+    /// (seed --verify-seed, their own references) and report whether they meet --tol.
+    #[arg(long, default_value_t = 0)]
+    verify: usize,
+    /// --scene: seed of the --verify paths [default: --seed + 1].
+    #[arg(long)]
+    verify_seed: Option<u64>,
+    /// --scene: a path that has not hit the collector by this time (s) fails.
+    #[arg(long, default_value_t = 1.0)]
+    max_time: f64,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -92,23 +132,22 @@ impl ProblemVisitor for Select<'_> {
 pub(super) fn run(a: &DtArgs) -> Result<()> {
     let start = Instant::now();
     if let Some(scene) = &a.scene {
-        return Err(Error::invalid(
-            "--scene",
-            scene.display(),
-            "time-step selection for jet scenes is not available yet (the jet's events inside adaptive steps \
-             are a later part); use a catalogue problem with --problem, or `jetsde run --dt` to try steps by hand",
-        ));
+        return scene_dt(a, scene);
     }
+    if let Some(s) = &a.adaptive_scheme {
+        return Err(Error::invalid("--adaptive-scheme", s, "is for --scene only; with --problem the adaptive search uses --scheme"));
+    }
+    let tol: f64 = a.tol.trim().parse().map_err(|_| Error::invalid("--tol", &a.tol, "must be a number, e.g. 1e-3 (observable=value pairs are for --scene)"))?;
     let name = a.problem.as_deref().unwrap_or_default();
     let scheme = SchemeName::parse(&a.scheme)?;
     let kind = match a.kind {
         Kind::Strong => DtKind::Strong,
         Kind::Weak => DtKind::Weak,
     };
-    let mut cfg = DtConfig::new(scheme, a.tol);
+    let mut cfg = DtConfig::new(scheme, tol);
     cfg.kind = kind;
     cfg.observable = Observable::parse(kind, a.observable.as_deref())?;
-    cfg.paths = a.paths;
+    cfg.paths = a.paths.unwrap_or(1000);
     cfg.seed = a.seed;
     cfg.n_max = a.n_max;
     cfg.search_adaptive = !a.no_adaptive;
@@ -139,7 +178,7 @@ pub(super) fn run(a: &DtArgs) -> Result<()> {
         scheme,
         kind.name(),
         cfg.observable.name(),
-        a.tol
+        tol
     );
     println!(
         "  fixed:    h = {:e} (n = {}), error {:.3e}, 95% CI [{:.3e}, {:.3e}], {:.0} drift evaluations per path",
@@ -322,18 +361,18 @@ pub const WP_ADAPTIVE_HEADER: &[&str] = &[
 /// `jetsde work-precision --adaptive`: fixed steps and adaptive tolerances on the same paths.
 pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str, timing_paths: usize, repeats: usize) -> Result<()> {
     let start = Instant::now();
-    let problem = crate::catalogue::problem(&c.problem)?;
+    let problem = crate::catalogue::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));
     }
     let steps = c.steps.clone().unwrap_or_else(|| problem.info().default_steps.to_vec());
-    let mut cfg = AdaptiveWpConfig::new(schemes.clone(), steps.clone(), tols.to_vec(), c.paths, c.seed);
+    let mut cfg = AdaptiveWpConfig::new(schemes.clone(), steps.clone(), tols.to_vec(), c.paths(), c.seed);
     cfg.adaptive.estimator = Estimator::parse(estimator)?;
-    cfg.timing_paths = timing_paths.min(c.paths);
+    cfg.timing_paths = timing_paths.min(c.paths());
     cfg.repeats = repeats;
     make_dir(&c.out)?;
-    let r = study::with_problem(&c.problem, Wp(&cfg))??;
+    let r = study::with_problem(c.problem()?, Wp(&cfg))??;
     let out = &c.out;
     let mut wp = CsvOut::create(out.join("work_precision.csv"), report::WP_HEADER)?;
     report::wp_rows(&mut wp, &r.fixed, &r.fixed_timings, cfg.timing_paths)?;
@@ -411,7 +450,7 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
         "steps": steps,
         "tols": tols,
         "estimator": estimator,
-        "paths": c.paths,
+        "paths": c.paths(),
         "timing_paths": cfg.timing_paths,
         "repeats": repeats,
         "seconds": "per path, single thread, median of the repeats after one warm-up",
@@ -514,4 +553,468 @@ impl JetStepArgs {
         }
         Ok(())
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Jet scenes: `jetsde dt --scene` and `jetsde work-precision --scene`
+// ---------------------------------------------------------------------------------------------
+
+use crate::jet::dt::{self as jdt, JetDtConfig, JetDtResult, JetPoint, JetRuns, JetWp, JetWpConfig, Stepping};
+use crate::jet::run::{JetAdaptive, JetScheme};
+
+/// Extra columns of the jet's `dt.csv`, after [`DT_HEADER`] (one row per observable).
+pub const JET_DT_EXTRA: &[&str] = &[
+    "error_kind",
+    "unit",
+    "abs_error",
+    "adaptive_scheme",
+    "adaptive_abs_error",
+    "reference",
+    "reference_dt",
+    "reference_check",
+    "verify_paths",
+    "verify_seed",
+    "verify_error",
+    "verify_ci_high",
+    "verify_meets",
+    "verify_adaptive_error",
+    "verify_adaptive_ci_high",
+    "verify_adaptive_meets",
+    "verify_ci_meets",
+    "verify_adaptive_ci_meets",
+];
+
+/// The jet runs' shared settings from the command line.
+#[allow(clippy::too_many_arguments)]
+fn jet_runs(
+    targets: Vec<(jdt::JetObservable, f64)>,
+    paths: usize,
+    seed: u64,
+    reference: JetScheme,
+    reference_dt: f64,
+    check_paths: usize,
+    cell: f64,
+    max_time: f64,
+    estimator: &str,
+) -> Result<JetRuns> {
+    let mut adaptive = JetAdaptive::new(1e-3);
+    adaptive.estimator = Estimator::parse(estimator)?;
+    Ok(JetRuns { targets, paths, seed, reference, reference_dt, reference_check_paths: check_paths, cell, max_time, adaptive })
+}
+
+fn load_scene(file: &Path) -> Result<crate::jet::scene::Scene> {
+    let sc = crate::jet::scene::Scene::load(file)?;
+    jdt::prepare_scene(&sc, &file.display().to_string())
+}
+
+/// The step of a point: h (fixed) or the tolerance (adaptive).
+fn step_value(p: &JetPoint) -> f64 {
+    match p.stepping {
+        Stepping::Fixed(h) | Stepping::Adaptive(h) => h,
+    }
+}
+
+fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
+    let start = Instant::now();
+    if a.kind == Kind::Weak {
+        return Err(Error::invalid("--kind", "weak", "with --scene only strong errors (same path, first-hit observables) are available"));
+    }
+    let targets = jdt::parse_targets(a.observable.as_deref(), &a.tol)?;
+    let scheme = JetScheme::parse(&a.scheme)?;
+    let adaptive_scheme = JetScheme::parse(a.adaptive_scheme.as_deref().unwrap_or(&a.scheme))?;
+    let reference = JetScheme::parse(a.reference.as_deref().unwrap_or(&a.scheme))?;
+    if let Some(d) = a.dts.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
+        return Err(Error::invalid("--dts", d, "steps must be positive times in seconds"));
+    }
+    let finest = a.dts.iter().copied().fold(f64::INFINITY, f64::min);
+    let reference_dt = a.reference_dt.unwrap_or(finest / 4.0);
+    let cell = match a.tree_cell {
+        Some(c) => c,
+        None => jdt::default_cell(&a.dts.iter().copied().chain([reference_dt, 0.5 * reference_dt]).collect::<Vec<_>>())?,
+    };
+    let sc = load_scene(file)?;
+    let runs = jet_runs(targets, a.paths.unwrap_or(12), a.seed, reference, reference_dt, a.reference_check_paths, cell, a.max_time, &a.estimator)?;
+    let cfg = JetDtConfig {
+        runs,
+        scheme,
+        dts: a.dts.clone(),
+        adaptive_scheme: (!a.no_adaptive).then_some(adaptive_scheme),
+        tol_start: a.tol_start,
+        tol_bisections: a.tol_bisections,
+        verify: a.verify,
+        verify_seed: a.verify_seed.unwrap_or(a.seed.wrapping_add(1)),
+    };
+    make_dir(&a.out)?;
+    let pb = Progress::bar(1, "");
+    let r = jdt::select(&sc, &cfg, &a.out, &pb);
+    pb.finish();
+    let r = r?;
+    write_scene_dt(&a.out, &r)?;
+    let meta = serde_json::json!({
+        "command": "dt",
+        "scene": file.display().to_string(),
+        "scene_name": sc.spec.name,
+        "conventions": sc.conventions,
+        "config": r.config,
+        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths; abs_error in the observable's unit",
+        "interval": "Student t: mean ± t_{0.975, M-1} s/sqrt(M) over the M paths",
+        "reference": r.reference,
+        "verify_reference": r.verify_reference,
+        "outputs": "the scene's [outputs] are dropped (first-hit runs)",
+        "criterion": "largest ladder step whose 95 % CI upper end is <= the tolerance for every observable, every finer ladder step too; \
+                      adaptive: largest tolerance probed with the same property, on the same paths; verify: the same on independent paths",
+        "notes": r.notes,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(a.out.join("meta.json"), &meta)?;
+    let tols = r.config.runs.targets.iter().map(|(o, t)| format!("{} {t:.1e}", o.name())).collect::<Vec<_>>().join(", ");
+    println!("{} {} (relative strong error of first-hit observables; tolerance {tols}; {} paths):", sc.spec.name, scheme, r.config.runs.paths);
+    println!("  reference: {}", r.reference.description);
+    println!(
+        "  reference check |q(h_ref) - q(h_ref/2)|/|q|: {}",
+        r.reference.check.iter().map(|(o, v)| format!("{} {v:.2e}", o.name())).collect::<Vec<_>>().join(", ")
+    );
+    let line = |label: &str, p: &JetPoint| {
+        let errs = p
+            .stats
+            .iter()
+            .map(|s| format!("{} {:.2e} [{:.2e}, {:.2e}] ({:.2e} {})", s.observable.name(), s.error, s.ci_low, s.ci_high, s.abs_error, s.observable.unit()))
+            .collect::<Vec<_>>()
+            .join("; ");
+        println!("  {label}: {errs}; {:.0} drift evaluations per path{}", p.drift_evals, if p.meets { "" } else { " — does NOT meet the tolerance" });
+    };
+    match r.recommended_point() {
+        Some(p) => line(&format!("fixed    h = {:e} s", step_value(p)), p),
+        None => println!("  fixed: no ladder step meets the tolerance"),
+    }
+    if let Some(p) = r.chosen_point() {
+        line(&format!("adaptive {} tol = {:.3e}", p.scheme, step_value(p)), p);
+    }
+    for p in &r.verify {
+        let what = match p.stepping {
+            Stepping::Fixed(h) => format!("verify   h = {h:e} s"),
+            Stepping::Adaptive(t) => format!("verify   {} tol = {t:.3e}", p.scheme),
+        };
+        line(&format!("{what} ({} paths, seed {})", p.paths, r.config.verify_seed), p);
+        let ok = p.failed == 0 && p.stats.iter().all(|s| s.error <= s.tol);
+        println!("           independent mean error within the tolerance: {}", if ok { "yes" } else { "NO" });
+    }
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
+    println!("wrote {}", a.out.join("dt.csv").display());
+    if r.recommended.is_none() {
+        return Err(Error::invalid(
+            "--tol",
+            &a.tol,
+            format!("no step of the ladder --dts meets it with 95 % confidence (see {}); add finer steps, use more --paths, or raise --tol", a.out.join("dt_levels.csv").display()),
+        ));
+    }
+    Ok(())
+}
+
+fn write_scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
+    let header: Vec<&str> = DT_HEADER.iter().chain(JET_DT_EXTRA).copied().collect();
+    let mut c = CsvOut::create(out.join("dt.csv"), &header)?;
+    let cfg = &r.config;
+    let rec = r.recommended_point();
+    let ch = r.chosen_point();
+    let vf = r.verify.iter().find(|p| matches!(p.stepping, Stepping::Fixed(_)));
+    let va = r.verify.iter().find(|p| matches!(p.stepping, Stepping::Adaptive(_)));
+    let nan = f64::NAN;
+    for &(o, tol) in &cfg.runs.targets {
+        let st = |p: Option<&JetPoint>| p.and_then(|p| p.stat(o).copied());
+        let (s, sa, svf, sva) = (st(rec), st(ch), st(vf), st(va));
+        let check = r.reference.check.iter().find(|c| c.0 == o).map_or(nan, |c| c.1);
+        c.row([
+            cfg.scheme.to_string(),
+            num(rec.map_or(nan, step_value)),
+            rec.map_or(String::new(), |p| format!("{:.0}", p.steps)),
+            num(s.map_or(nan, |s| s.error)),
+            num(s.map_or(nan, |s| s.ci_low)),
+            num(s.map_or(nan, |s| s.ci_high)),
+            num(tol),
+            num(ch.map_or(nan, step_value)),
+            num(sa.map_or(nan, |s| s.error)),
+            num(sa.map_or(nan, |s| s.ci_high)),
+            num(rec.map_or(nan, |p| p.drift_evals)),
+            num(ch.map_or(nan, |p| p.drift_evals)),
+            "strong".into(),
+            o.name().into(),
+            cfg.runs.paths.to_string(),
+            cfg.runs.seed.to_string(),
+            "relative".into(),
+            o.unit().into(),
+            num(s.map_or(nan, |s| s.abs_error)),
+            cfg.adaptive_scheme.map(|s| s.to_string()).unwrap_or_default(),
+            num(sa.map_or(nan, |s| s.abs_error)),
+            cfg.runs.reference.to_string(),
+            num(cfg.runs.reference_dt),
+            num(check),
+            cfg.verify.to_string(),
+            cfg.verify_seed.to_string(),
+            num(svf.map_or(nan, |s| s.error)),
+            num(svf.map_or(nan, |s| s.ci_high)),
+            // Verified: the independent mean error is within the tolerance (the selection's CI
+            // puts the true error below it with 97.5 % confidence); `*_ci_meets`: the stricter
+            // independent CI upper end.
+            svf.map_or(String::new(), |s| (s.error <= tol).to_string()),
+            num(sva.map_or(nan, |s| s.error)),
+            num(sva.map_or(nan, |s| s.ci_high)),
+            sva.map_or(String::new(), |s| (s.error <= tol).to_string()),
+            svf.map_or(String::new(), |s| s.meets.to_string()),
+            sva.map_or(String::new(), |s| s.meets.to_string()),
+        ])?;
+    }
+    c.flush()?;
+    let mut l = CsvOut::create(
+        out.join("dt_levels.csv"),
+        &[
+            "stage", "steps", "h", "error", "se", "ci_high", "meets", "diverged", "drift_evals", "target", "scheme", "ci_low", "tol", "abs_error", "unit",
+            "level_meets", "seconds_median", "paths",
+        ],
+    )?;
+    for p in r.levels.iter().chain(r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Fixed(_)))) {
+        for s in &p.stats {
+            l.row([
+                p.stage.to_string(),
+                format!("{:.0}", p.steps),
+                num(step_value(p)),
+                num(s.error),
+                num(s.se),
+                num(s.ci_high),
+                s.meets.to_string(),
+                p.failed.to_string(),
+                num(p.drift_evals),
+                s.observable.name().into(),
+                p.scheme.clone(),
+                num(s.ci_low),
+                num(s.tol),
+                num(s.abs_error),
+                s.observable.unit().into(),
+                p.meets.to_string(),
+                num(p.seconds_median),
+                p.paths.to_string(),
+            ])?;
+        }
+    }
+    l.flush()?;
+    let mut ad = CsvOut::create(
+        out.join("dt_adaptive.csv"),
+        &[
+            "tol", "error", "se", "ci_high", "meets", "failed", "drift_evals", "accepted", "rejected", "h_mean", "observable", "scheme", "stage", "ci_low",
+            "target", "abs_error", "unit", "probe_meets", "seconds_median", "paths",
+        ],
+    )?;
+    for p in r.probes.iter().chain(r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Adaptive(_)))) {
+        for s in &p.stats {
+            ad.row([
+                num(step_value(p)),
+                num(s.error),
+                num(s.se),
+                num(s.ci_high),
+                s.meets.to_string(),
+                p.failed.to_string(),
+                num(p.drift_evals),
+                num(p.steps),
+                num(p.rejected),
+                num(p.h_mean),
+                s.observable.name().into(),
+                p.scheme.clone(),
+                p.stage.to_string(),
+                num(s.ci_low),
+                num(s.tol),
+                num(s.abs_error),
+                s.observable.unit().into(),
+                p.meets.to_string(),
+                num(p.seconds_median),
+                p.paths.to_string(),
+            ])?;
+        }
+    }
+    ad.flush()?;
+    // Error against h, one curve per observable, the chosen step marked.
+    let mut series = Vec::new();
+    let hs: Vec<f64> = r.levels.iter().map(step_value).collect();
+    let (hmin, hmax) = hs.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &h| (a.min(h), b.max(h)));
+    let all_err = r.levels.iter().chain(&r.probes).flat_map(|p| p.stats.iter().map(|s| s.error)).filter(|e| e.is_finite() && *e > 0.0);
+    let (mut ylo, mut yhi) = all_err.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
+    for &(o, tol) in &cfg.runs.targets {
+        ylo = ylo.min(tol);
+        yhi = yhi.max(tol);
+        let pts = r.levels.iter().filter_map(|p| p.stat(o).map(|s| (step_value(p), s.error, s.ci_low, s.ci_high))).collect();
+        series.push(Series { label: format!("{} {}, fixed h (95% t-CI)", cfg.scheme, o.name()), points: pts });
+        series.push(Series { label: format!("tolerance {} = {tol:.1e}", o.name()), points: vec![(hmin, tol, tol, tol), (hmax, tol, tol, tol)] });
+        let ad: Vec<(f64, f64, f64, f64)> =
+            r.probes.iter().filter(|p| p.h_mean.is_finite() && p.h_mean > 0.0).filter_map(|p| p.stat(o).map(|s| (p.h_mean, s.error, s.ci_low, s.ci_high))).collect();
+        if !ad.is_empty() {
+            let name = cfg.adaptive_scheme.map(|s| s.to_string()).unwrap_or_default();
+            series.push(Series { label: format!("{name} adaptive {}, at its mean step", o.name()), points: ad });
+        }
+    }
+    if let Some(p) = rec {
+        let h = step_value(p);
+        let (lo, hi) = p.stats.iter().fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s.error), b.max(s.ci_high)));
+        series.push(Series {
+            label: format!("recommended h = {h:.3e} s"),
+            points: vec![(h, ylo, ylo, ylo), (h, lo.max(ylo), lo.max(ylo), hi.min(yhi)), (h, yhi, yhi, yhi)],
+        });
+    }
+    plot::loglog(
+        &out.join("dt.svg"),
+        &LogLog {
+            title: format!("dt: {} (relative error of t_first, lambda vs reference)", cfg.scheme),
+            x_label: "step size h (s)".into(),
+            y_label: "relative error (bars: 95% t-CI)".into(),
+            series,
+            slopes: Vec::new(),
+        },
+    )
+}
+
+/// `jetsde work-precision --scene`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn scene_work_precision(
+    file: &Path,
+    schemes: &[String],
+    dts: &[f64],
+    tols: &[f64],
+    observable: Option<&str>,
+    paths: usize,
+    seed: u64,
+    reference: Option<&str>,
+    reference_dt: Option<f64>,
+    check_paths: usize,
+    tree_cell: Option<f64>,
+    max_time: f64,
+    estimator: &str,
+    out: &Path,
+) -> Result<()> {
+    let start = Instant::now();
+    let schemes: Vec<JetScheme> = schemes.iter().filter(|s| !s.trim().is_empty()).map(|s| JetScheme::parse(s)).collect::<Result<_>>()?;
+    if schemes.is_empty() {
+        return Err(Error::invalid("--schemes", "", "name at least one scheme"));
+    }
+    // Observables only: work–precision has no tolerance (NaN marks none).
+    let targets: Vec<(jdt::JetObservable, f64)> = jdt::parse_targets(observable, "1")?.into_iter().map(|(o, _)| (o, f64::NAN)).collect();
+    if let Some(d) = dts.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
+        return Err(Error::invalid("--dts", d, "steps must be positive times in seconds"));
+    }
+    let finest = dts.iter().copied().fold(f64::INFINITY, f64::min);
+    let reference_dt = reference_dt.unwrap_or(finest / 4.0);
+    let reference = JetScheme::parse(reference.unwrap_or(&schemes[0].to_string()))?;
+    let cell = match tree_cell {
+        Some(c) => c,
+        None => jdt::default_cell(&dts.iter().copied().chain([reference_dt, 0.5 * reference_dt]).collect::<Vec<_>>())?,
+    };
+    let sc = load_scene(file)?;
+    let runs = jet_runs(targets, paths, seed, reference, reference_dt, check_paths, cell, max_time, estimator)?;
+    let cfg = JetWpConfig { runs, schemes: schemes.clone(), dts: dts.to_vec(), tols: tols.to_vec() };
+    make_dir(out)?;
+    let pb = Progress::bar(1, "");
+    let r = jdt::work_precision(&sc, &cfg, out, &pb);
+    pb.finish();
+    let r: JetWp = r?;
+    let rows = |file: &str, pts: &[JetPoint]| -> Result<()> {
+        let mut c = CsvOut::create(
+            out.join(file),
+            &[
+                "scheme", "h", "tol", "error", "ci_low", "ci_high", "seconds_median", "seconds_iqr", "drift_evals", "steps", "paths", "repeats", "observable", "error_kind",
+                "abs_error", "unit", "rejected", "h_mean", "failed",
+            ],
+        )?;
+        for p in pts {
+            let (h, tol) = match p.stepping {
+                Stepping::Fixed(h) => (h, f64::NAN),
+                Stepping::Adaptive(t) => (f64::NAN, t),
+            };
+            for s in &p.stats {
+                c.row([
+                    p.scheme.clone(),
+                    num(h),
+                    num(tol),
+                    num(s.error),
+                    num(s.ci_low),
+                    num(s.ci_high),
+                    num(p.seconds_median),
+                    num(p.seconds_iqr),
+                    num(p.drift_evals),
+                    num(p.steps),
+                    p.paths.to_string(),
+                    "1".into(),
+                    s.observable.name().into(),
+                    "relative".into(),
+                    num(s.abs_error),
+                    s.observable.unit().into(),
+                    num(p.rejected),
+                    num(p.h_mean),
+                    p.failed.to_string(),
+                ])?;
+            }
+        }
+        c.flush()
+    };
+    rows("work_precision.csv", &r.fixed)?;
+    if !tols.is_empty() {
+        rows("work_precision_adaptive.csv", &r.adaptive)?;
+    }
+    for (x_label, file, evals) in [("CPU seconds per path (median)", "work_precision.svg", false), ("drift evaluations per path", "work_precision_evals.svg", true)] {
+        let mut series = Vec::new();
+        for s in &schemes {
+            let name = s.to_string();
+            for &(o, _) in &cfg.runs.targets {
+                for (kind, pts) in [("fixed h", &r.fixed), ("adaptive", &r.adaptive)] {
+                    let v: Vec<(f64, f64, f64, f64)> = pts
+                        .iter()
+                        .filter(|p| p.scheme == name)
+                        .filter_map(|p| p.stat(o).map(|st| (if evals { p.drift_evals } else { p.seconds_median }, st.error, st.ci_low, st.ci_high)))
+                        .collect();
+                    if !v.is_empty() {
+                        series.push(Series { label: format!("{name} {kind}: {}", o.name()), points: v });
+                    }
+                }
+            }
+        }
+        plot::loglog(
+            &out.join(file),
+            &LogLog {
+                title: format!("work-precision: {} (first-hit observables)", sc.spec.name),
+                x_label: x_label.into(),
+                y_label: "relative error vs reference (bars: 95% t-CI)".into(),
+                series,
+                slopes: Vec::new(),
+            },
+        )?;
+    }
+    let meta = serde_json::json!({
+        "command": "work-precision",
+        "scene": file.display().to_string(),
+        "scene_name": sc.spec.name,
+        "config": r.config,
+        "reference": r.reference,
+        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths, Student t 95 % interval",
+        "seconds": "CPU time of the worker thread per path (one timed run per path), median and IQR over the paths",
+        "same_paths": "every run of path p (fixed, adaptive, reference) draws from one exact Brownian tree",
+        "notes": r.notes,
+        "run": report::run_facts(start.elapsed().as_secs_f64()),
+    });
+    report::write_json(out.join("meta.json"), &meta)?;
+    println!("{} (first-hit observables, {} paths, against {}):", sc.spec.name, cfg.runs.paths, r.reference.description);
+    println!(
+        "  reference check |q(h_ref) - q(h_ref/2)|/|q|: {}",
+        r.reference.check.iter().map(|(o, v)| format!("{} {v:.2e}", o.name())).collect::<Vec<_>>().join(", ")
+    );
+    for p in r.fixed.iter().chain(&r.adaptive) {
+        let what = match p.stepping {
+            Stepping::Fixed(h) => format!("h {h:.2e} s"),
+            Stepping::Adaptive(t) => format!("tol {t:.1e}"),
+        };
+        let errs = p.stats.iter().map(|s| format!("{} {:.2e} ± {:.1e}", s.observable.name(), s.error, s.ci_high - s.error)).collect::<Vec<_>>().join(", ");
+        println!("  {:<16} {:<14} {errs}; {:.0} drift evals, {:.2} s CPU per path{}", p.scheme, what, p.drift_evals, p.seconds_median, if p.failed > 0 { format!(", {} paths failed", p.failed) } else { String::new() });
+    }
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
+    println!("wrote {}", out.join("work_precision.csv").display());
+    Ok(())
 }

@@ -216,24 +216,35 @@ enum Kind {
 
 #[derive(Debug, clap::Args)]
 struct Common {
-    /// Catalogue problem (see `jetsde list`).
+    /// Catalogue problem (see `jetsde list`); work-precision takes --scene instead for a jet.
     #[arg(long)]
-    problem: String,
+    problem: Option<String>,
     /// Comma-separated schemes (see `jetsde list`), e.g. em,milstein,platen15.
     #[arg(long, value_delimiter = ',', required = true)]
     schemes: Vec<String>,
     /// Comma-separated step counts n (h = T/n); default: the problem's ladder.
     #[arg(long, value_delimiter = ',')]
     steps: Option<Vec<u64>>,
-    /// Number of paths.
-    #[arg(long, default_value_t = 1000)]
-    paths: usize,
+    /// Number of paths [default: 1000; 8 with work-precision --scene].
+    #[arg(long)]
+    paths: Option<usize>,
     /// Seed; trajectory i of a seed always sees the same Brownian path.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output directory (created if missing).
     #[arg(long)]
     out: PathBuf,
+}
+
+impl Common {
+    /// The catalogue problem's name (clap requires it unless a scene is given).
+    fn problem(&self) -> Result<&str> {
+        self.problem.as_deref().ok_or_else(|| Error::invalid("--problem", "missing", "name a catalogue problem (see `jetsde list`)"))
+    }
+
+    fn paths(&self) -> usize {
+        self.paths.unwrap_or(1000)
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -271,6 +282,33 @@ struct WpArgs {
     /// Error estimator of the adaptive runs: auto, embedded, doubling.
     #[arg(long, default_value = "auto", requires = "adaptive")]
     estimator: String,
+    /// A jet scene instead of --problem: the relative strong error of the first-hit
+    /// observables against a fine fixed-step reference on the same exact Brownian tree path
+    /// (see `jetsde dt --scene`); --schemes may name jet schemes (legacy-jetspin, imex, …).
+    #[arg(long, conflicts_with = "problem")]
+    scene: Option<PathBuf>,
+    /// --scene: fixed steps in seconds (instead of --steps).
+    #[arg(long, value_delimiter = ',', default_value = "8e-7,4e-7,2e-7,1e-7")]
+    dts: Vec<f64>,
+    /// --scene: observables, t_first, lambda or t_first,lambda (default both).
+    #[arg(long)]
+    observable: Option<String>,
+    /// --scene: reference scheme [default: the first of --schemes].
+    #[arg(long)]
+    reference: Option<String>,
+    /// --scene: reference step in seconds [default: the finest --dts / 4].
+    #[arg(long)]
+    reference_dt: Option<f64>,
+    /// --scene: paths on which the reference is also run at half its step.
+    #[arg(long, default_value_t = 2)]
+    reference_check_paths: usize,
+    /// --scene: lattice cell of the Brownian tree in seconds [default: the coarsest dyadic
+    /// cell ≤ 1e-9 s on which every fixed step lands].
+    #[arg(long)]
+    tree_cell: Option<f64>,
+    /// --scene: a path that has not hit the collector by this time (s) fails.
+    #[arg(long, default_value_t = 1.0)]
+    max_time: f64,
 }
 
 /// Entry point of the binary.
@@ -333,7 +371,7 @@ struct Setup {
 }
 
 fn setup(c: &Common) -> Result<Setup> {
-    let problem = catalogue::problem(&c.problem)?;
+    let problem = catalogue::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));
@@ -345,8 +383,8 @@ fn setup(c: &Common) -> Result<Setup> {
     if steps.len() < 2 || steps.contains(&0) {
         return Err(Error::invalid("--steps", format!("{steps:?}"), "give at least two positive step counts, e.g. 8,16,32,64"));
     }
-    if c.paths < 2 {
-        return Err(Error::invalid("--paths", c.paths, "need at least 2"));
+    if c.paths() < 2 {
+        return Err(Error::invalid("--paths", c.paths(), "need at least 2"));
     }
     make_dir(&c.out)?;
     Ok(Setup { problem, schemes, steps })
@@ -359,7 +397,7 @@ fn convergence(a: &ConvArgs) -> Result<Vec<study::OrderFit>> {
     let info = s.problem.info();
     let out = &a.common.out;
     let reference = a.reference.as_deref().map(SchemeName::parse).transpose()?;
-    let mut paths = a.common.paths;
+    let mut paths = a.common.paths();
     if let Some(rel) = a.ci_rel {
         if !(rel > 0.0 && rel < 1.0) {
             return Err(Error::invalid("--ci-rel", rel, "must be in (0, 1), e.g. 0.05"));
@@ -471,6 +509,29 @@ fn print_fits(problem: &str, fits: &[study::OrderFit]) {
 /// `jetsde work-precision`.
 fn work_precision(a: &WpArgs) -> Result<()> {
     let start = Instant::now();
+    if let Some(scene) = &a.scene {
+        if a.common.steps.is_some() {
+            return Err(Error::invalid("--steps", "given", "with --scene give fixed steps in seconds with --dts"));
+        }
+        let tols: &[f64] = if a.adaptive { &a.tols } else { &[] };
+        let c = &a.common;
+        return dt::scene_work_precision(
+            scene,
+            &c.schemes,
+            &a.dts,
+            tols,
+            a.observable.as_deref(),
+            c.paths.unwrap_or(8),
+            c.seed,
+            a.reference.as_deref(),
+            a.reference_dt,
+            a.reference_check_paths,
+            a.tree_cell,
+            a.max_time,
+            &a.estimator,
+            &c.out,
+        );
+    }
     let s = setup(&a.common)?;
     if a.adaptive {
         return dt::adaptive_work_precision(&a.common, &a.tols, &a.estimator, a.timing_paths, a.repeats);
@@ -480,11 +541,11 @@ fn work_precision(a: &WpArgs) -> Result<()> {
     if a.repeats == 0 || a.timing_paths == 0 {
         return Err(Error::invalid("--repeats/--timing-paths", format!("{}/{}", a.repeats, a.timing_paths), "both must be at least 1"));
     }
-    let timing_paths = a.timing_paths.min(a.common.paths);
-    let progress = Progress::bar(a.common.paths as u64, "");
+    let timing_paths = a.timing_paths.min(a.common.paths());
+    let progress = Progress::bar(a.common.paths() as u64, "");
     let mut wp = CsvOut::create(out.join("work_precision.csv"), report::WP_HEADER)?;
     let mut all_t = Vec::new();
-    let cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), a.common.paths, a.common.seed);
+    let cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), a.common.paths(), a.common.seed);
     let st = s.problem.strong(&cfg, &progress)?;
     progress.finish();
     // Timing after the error study, on the calling thread, one scheme at a time; each scheme's
@@ -510,7 +571,7 @@ fn work_precision(a: &WpArgs) -> Result<()> {
         "problem": info,
         "schemes": s.schemes,
         "steps": s.steps,
-        "paths": a.common.paths,
+        "paths": a.common.paths(),
         "timing_paths": timing_paths,
         "repeats": a.repeats,
         "seconds": "per path, single thread, median of the repeats after one warm-up",
@@ -583,10 +644,10 @@ fn showcase(out: &Path, paths: usize, seed: u64) -> Result<()> {
     for (problem, schemes) in runs {
         let a = ConvArgs {
             common: Common {
-                problem: problem.into(),
+                problem: Some(problem.into()),
                 schemes: schemes.iter().map(|s| s.to_string()).collect(),
                 steps: None,
-                paths,
+                paths: Some(paths),
                 seed,
                 out: out.join(problem),
             },

@@ -11,6 +11,7 @@
 pub mod compare;
 pub mod coulomb;
 pub mod diagnose;
+pub mod dt;
 pub mod export;
 pub mod imex;
 pub mod import;
