@@ -148,6 +148,30 @@ const PROFILES: &[&str] = &[
     "curvature_median_per_m", "curvature_q25_per_m", "curvature_q75_per_m", "curvature_samples",
 ];
 
+/// Table 2 rows of one case from first hits `hits` (`source`: which ensemble).
+fn table2_rows(w: &mut CsvOut, case: u32, source: &str, dt: f64, hits: &[(u64, run::FirstHit, f64)]) -> Result<()> {
+    let published = &TABLE2.iter().find(|r| r.0 == case).context("case")?.1;
+    for pb in published {
+        let v: Vec<f64> = hits
+            .iter()
+            .map(|h| match pb.observable {
+                "t_first" => h.1.t_first,
+                "v_jet" => h.1.v_jet,
+                "lambda" => h.1.lambda,
+                _ => h.1.tortuosity,
+            })
+            .collect();
+        let s = run::mean_sd(&v);
+        let tol = paper::table2_tolerance(pb.sd, s.se);
+        let d = s.mean - pb.mean;
+        w.row([
+            case.to_string(), source.to_string(), pb.observable.into(), pb.unit.into(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), num(dt),
+            num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(),
+        ])?;
+    }
+    Ok(())
+}
+
 pub fn compute(ctx: &Ctx) -> Result<Computed> {
     let (cfg, plan) = common::load_checked::<Config, _>(ctx, NAME, check)?;
     let t = ctx.tier;
@@ -175,40 +199,9 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         if late.samples == 0 {
             bail!("case {case}: the stationary window never opened (late_until_s = {} ≤ t_first + after_first_hit_s)", c.late_until_s);
         }
-        // Table 2 rows: from the late runs, and from a first-hit ensemble if asked.
-        let mut sources = vec![("late-runs", rc.dt, res.hits.clone())];
-        if let Some(dt2) = c.table2_dt_s {
-            let rc2 = RunConfig::from_scene(sc, Some("legacy-jetspin"), Some(dt2), Some("first-hit"), c.seed)?;
-            let n2 = c.table2_trajectories.unwrap_or(c.trajectories);
-            let d2 = dir.join("table2");
-            std::fs::create_dir_all(&d2)?;
-            eprintln!("   case {} Table 2: {n2} trajectories to the first hit at {dt2} s", ROMAN[case as usize]);
-            let start = std::time::Instant::now();
-            let r2 = run::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
-            eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
-            sources.push(("first-hit", dt2, r2.hits));
-        }
-        let published2 = &TABLE2.iter().find(|r| r.0 == case).context("case")?.1;
-        for (source, dt, hits) in &sources {
-            for pb in published2 {
-                let v: Vec<f64> = hits
-                    .iter()
-                    .map(|h| match pb.observable {
-                        "t_first" => h.1.t_first,
-                        "v_jet" => h.1.v_jet,
-                        "lambda" => h.1.lambda,
-                        _ => h.1.tortuosity,
-                    })
-                    .collect();
-                let s = run::mean_sd(&v);
-                let tol = paper::table2_tolerance(pb.sd, s.se);
-                let d = s.mean - pb.mean;
-                t2.row([
-                    case.to_string(), source.to_string(), pb.observable.into(), pb.unit.into(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), num(*dt),
-                    num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(),
-                ])?;
-            }
-        }
+        // Table 2 rows from the late runs now; from the first-hit ensembles (below) after every
+        // case's late runs, so the late results are complete first.
+        table2_rows(&mut t2, case, "late-runs", rc.dt, &res.hits)?;
         let published3 = &TABLE3.iter().find(|r| r.0 == case).context("case")?.1;
         let rows = late.stationary_rows();
         for pb in published3 {
@@ -259,6 +252,20 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             "late_trajectories_hit": res.hits.len(),
             "late_samples": late.samples,
         }));
+    }
+    if let Some(dt2) = c.table2_dt_s {
+        let n2 = c.table2_trajectories.unwrap_or(c.trajectories);
+        for (case, sc) in &plan.scenes {
+            let rc2 = RunConfig::from_scene(sc, Some("legacy-jetspin"), Some(dt2), Some("first-hit"), c.seed)?;
+            let d2 = work_dir(t, *case).join("table2");
+            std::fs::create_dir_all(&d2).with_context(|| format!("cannot create {}", d2.display()))?;
+            eprintln!("   case {} Table 2: {n2} trajectories to the first hit at {dt2} s", ROMAN[*case as usize]);
+            let start = std::time::Instant::now();
+            let r2 = run::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
+            eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
+            table2_rows(&mut t2, *case, "first-hit", dt2, &r2.hits)?;
+            t2.flush()?;
+        }
     }
     let files = [
         "jet_paper_table2.csv", "jet_paper_table3.csv", "jet_paper_series.csv", "jet_paper_density_xy.csv", "jet_paper_grids.csv",
