@@ -152,15 +152,7 @@ const PROFILES: &[&str] = &[
 fn table2_rows(w: &mut CsvOut, case: u32, source: &str, dt: f64, hits: &[(u64, run::FirstHit, f64)]) -> Result<()> {
     let published = &TABLE2.iter().find(|r| r.0 == case).context("case")?.1;
     for pb in published {
-        let v: Vec<f64> = hits
-            .iter()
-            .map(|h| match pb.observable {
-                "t_first" => h.1.t_first,
-                "v_jet" => h.1.v_jet,
-                "lambda" => h.1.lambda,
-                _ => h.1.tortuosity,
-            })
-            .collect();
+        let v: Vec<f64> = hits.iter().filter_map(|h| pb.of_first_hit(&h.1)).collect();
         let s = run::mean_sd(&v);
         let tol = paper::table2_tolerance(pb.sd, s.se);
         let d = s.mean - pb.mean;
@@ -397,7 +389,7 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
         ("jet_paper_speed_t.svg", "Fig. 4: mean speed of the leading bead <υ(t)>", "<υ> (m/s)", |r| r.speed_lead_mean),
     ];
     for (file, title, ylab, get) in figs {
-        let mut lines: Vec<(String, Vec<(f64, f64, f64, f64)>)> = Vec::new();
+        let mut lines: Vec<Line> = Vec::new();
         for &k in &cases {
             let pts: Vec<(f64, f64, f64, f64)> = series.iter().filter(|r| r.case == k).map(|r| (r.t, get(r), get(r), get(r))).collect();
             let (lo, hi) = pts.iter().filter(|p| p.1.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.1), a.1.max(p.1)));
@@ -406,10 +398,7 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
                 lines.push((format!("<t_first> case {}", ROMAN[k as usize]), vec![(tf, lo, lo, lo), (tf, hi, hi, hi)]));
             }
         }
-        let refs: Vec<(&str, Vec<(f64, f64, f64, f64)>)> = lines.iter().map(|(l, p)| (l.as_str(), p.clone())).collect();
-        let p = ctx.figure_file(file);
-        maps::lines(&p, title, "t (s)", ylab, &refs, false)?;
-        out.push(p);
+        out.push(case_lines(ctx, file, title, "t (s)", ylab, &lines)?);
     }
 
     // Fig. 5: density projections; Fig. 6: deposition maps (sparse cells on their grids).
@@ -461,24 +450,11 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
         probability: f64,
     }
     let fib: Vec<Fib> = common::read_csv(&ctx.data_file("jet_paper_fibre_radius.csv"))?;
-    let lines: Vec<(String, Vec<(f64, f64, f64, f64)>)> = cases
-        .iter()
-        .map(|&k| {
-            let pts = fib
-                .iter()
-                .filter(|f| f.case == k && f.radius_high_m.is_finite())
-                .map(|f| {
-                    let r = 0.5e6 * (f.radius_low_m + f.radius_high_m);
-                    (r, f.probability, f.probability, f.probability)
-                })
-                .collect();
-            (format!("case {}", ROMAN[k as usize]), pts)
-        })
-        .collect();
-    let refs: Vec<(&str, Vec<(f64, f64, f64, f64)>)> = lines.iter().map(|(l, p)| (l.as_str(), p.clone())).collect();
-    let p = ctx.figure_file("jet_paper_fibre_radius.svg");
-    maps::lines(&p, "Fig. 7: deposited fibre radius", "radius (µm)", "probability per bin", &refs, false)?;
-    out.push(p);
+    let lines = per_case(&cases, &fib, |f| f.case, |f| {
+        let r = 0.5e6 * (f.radius_low_m + f.radius_high_m);
+        f.radius_high_m.is_finite().then_some((r, f.probability, f.probability, f.probability))
+    });
+    out.push(case_lines(ctx, "jet_paper_fibre_radius.svg", "Fig. 7: deposited fibre radius", "radius (µm)", "probability per bin", &lines)?);
     #[derive(Deserialize)]
     struct Prof {
         case: u32,
@@ -489,20 +465,22 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
         radius_q75_m: f64,
     }
     let prof: Vec<Prof> = common::read_csv(&ctx.data_file("jet_paper_profiles.csv"))?;
-    let lines: Vec<(String, Vec<(f64, f64, f64, f64)>)> = cases
-        .iter()
-        .map(|&k| {
-            let pts = prof
-                .iter()
-                .filter(|f| f.case == k)
-                .map(|f| (0.5 * (f.s_low + f.s_high), 1e6 * f.radius_median_m, 1e6 * f.radius_q25_m, 1e6 * f.radius_q75_m))
-                .collect();
-            (format!("case {}", ROMAN[k as usize]), pts)
-        })
-        .collect();
-    let refs: Vec<(&str, Vec<(f64, f64, f64, f64)>)> = lines.iter().map(|(l, p)| (l.as_str(), p.clone())).collect();
-    let p = ctx.figure_file("jet_paper_radius_s.svg");
-    maps::lines(&p, "Fig. 8: jet radius along s (median, IQR)", "s (0 = nozzle, 1 = leading bead)", "radius a (µm)", &refs, false)?;
-    out.push(p);
+    let lines = per_case(&cases, &prof, |f| f.case, |f| Some((0.5 * (f.s_low + f.s_high), 1e6 * f.radius_median_m, 1e6 * f.radius_q25_m, 1e6 * f.radius_q75_m)));
+    out.push(case_lines(ctx, "jet_paper_radius_s.svg", "Fig. 8: jet radius along s (median, IQR)", "s (0 = nozzle, 1 = leading bead)", "radius a (µm)", &lines)?);
     Ok(out)
+}
+
+type Line = (String, Vec<(f64, f64, f64, f64)>);
+
+/// One line per case: the points `point` makes of that case's rows.
+fn per_case<R>(cases: &[u32], rows: &[R], case: fn(&R) -> u32, point: impl Fn(&R) -> Option<(f64, f64, f64, f64)>) -> Vec<Line> {
+    cases.iter().map(|&k| (format!("case {}", ROMAN[k as usize]), rows.iter().filter(|r| case(r) == k).filter_map(&point).collect())).collect()
+}
+
+/// Draw `lines` into the figure `file`.
+fn case_lines(ctx: &Ctx, file: &str, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Result<PathBuf> {
+    let refs: Vec<(&str, Vec<(f64, f64, f64, f64)>)> = lines.iter().map(|(l, p)| (l.as_str(), p.clone())).collect();
+    let p = ctx.figure_file(file);
+    maps::lines(&p, title, x_label, y_label, &refs, false)?;
+    Ok(p)
 }

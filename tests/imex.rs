@@ -19,6 +19,9 @@ use jetsde::scheme::{Scheme, SchemeName, Theta};
 use jetsde::sde::{Diffusion, Sde};
 use nalgebra::{Matrix3, Vector3};
 
+mod jet_states;
+use jet_states::bent_state;
+
 // Allocations are counted per thread, so the other tests running in parallel do not count.
 struct Counting;
 thread_local! {
@@ -70,21 +73,6 @@ fn only(terms: &[&str], still: bool) -> Scene {
     if !keep("lift") { f.lift = None; }
     if !keep("noise") { f.noise = None; }
     sc
-}
-
-/// A bent, moving, stressed chain (deterministic pseudo-random offsets), as in tests/jet.rs.
-fn bent_state(model: &JetModel, x: &mut [f64]) {
-    let n = model.n();
-    let l = model.material.segment_length;
-    for k in 1..=n {
-        let s = k as f64;
-        x[3 * (k - 1) + 1] = 0.3 * l * (1.7 * s).sin();
-        x[3 * (k - 1) + 2] = 0.2 * l * (2.3 * s).cos();
-        for c in 0..3 {
-            x[3 * n + 3 * (k - 1) + c] = 0.05 * ((s + c as f64) * 1.3).sin();
-        }
-        x[6 * n + k - 1] = 300.0 * (0.9 * s).cos();
-    }
 }
 
 /// Standard normal increments `√h N(0,1)` for the model's noise columns.

@@ -7,6 +7,9 @@ use jetsde::jet::scene::Scene;
 use jetsde::scheme::SchemeName;
 use jetsde::sde::Sde;
 
+mod jet_states;
+use jet_states::bent_state;
+
 fn scene(name: &str) -> Scene {
     Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(name)).unwrap()
 }
@@ -235,21 +238,6 @@ fn only(terms: &[&str]) -> Scene {
     if !terms.contains(&"viscoelastic") { f.viscoelastic = None; }
     if !terms.contains(&"surface_tension") { f.surface_tension = None; }
     sc
-}
-
-/// A bent, moving, stressed 5-bead chain (deterministic pseudo-random offsets).
-fn bent_state(model: &JetModel, x: &mut [f64]) {
-    let n = model.n();
-    let l = model.material.segment_length;
-    for k in 1..=n {
-        let s = k as f64;
-        x[3 * (k - 1) + 1] = 0.3 * l * (1.7 * s).sin();
-        x[3 * (k - 1) + 2] = 0.2 * l * (2.3 * s).cos();
-        for c in 0..3 {
-            x[3 * n + 3 * (k - 1) + c] = 0.05 * ((s + c as f64) * 1.3).sin();
-        }
-        x[6 * n + k - 1] = 300.0 * (0.9 * s).cos();
-    }
 }
 
 /// Gravity and the field alone: every bead accelerates by `g + q* E₀/m*` along +x exactly.

@@ -38,16 +38,7 @@ fn table2_cases_within_the_papers_bars() {
         println!("case {case} ({trajectories} trajectories, {} s step):", cfg.dt);
         for pb in rows {
             let (name, paper, sd_paper) = (pb.observable, pb.mean, pb.sd);
-            let v: Vec<f64> = res
-                .hits
-                .iter()
-                .map(|h| match name {
-                    "t_first" => h.1.t_first,
-                    "v_jet" => h.1.v_jet,
-                    "lambda" => h.1.lambda,
-                    _ => h.1.tortuosity,
-                })
-                .collect();
+            let v: Vec<f64> = res.hits.iter().map(|h| pb.of_first_hit(&h.1).unwrap()).collect();
             let s = run::mean_sd(&v);
             let tol = table2_tolerance(sd_paper, s.se);
             let ok = (s.mean - paper).abs() <= tol;

@@ -19,6 +19,19 @@ pub struct Published {
     pub sd: f64,
 }
 
+impl Published {
+    /// This Table 2 observable of a first hit (`None` for a Table 3 observable).
+    pub fn of_first_hit(&self, h: &super::run::FirstHit) -> Option<f64> {
+        match self.observable {
+            "t_first" => Some(h.t_first),
+            "v_jet" => Some(h.v_jet),
+            "lambda" => Some(h.lambda),
+            "tortuosity" => Some(h.tortuosity),
+            _ => None,
+        }
+    }
+}
+
 const fn p(observable: &'static str, unit: &'static str, mean: f64, sd: f64) -> Published {
     Published { observable, unit, mean, sd }
 }
