@@ -176,6 +176,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use super::farfield::BarnesHut;
 use crate::error::{Error, Result};
 
 /// `R² < TINY_R2` ⇔ `R < 1e-30`: the pair is skipped (JETSPIN's test).
@@ -329,24 +330,30 @@ pub struct Coulomb {
     /// The lock is uncontended unless one `Coulomb` is shared by concurrent callers, which
     /// then take turns.
     blocks: Mutex<Vec<f64>>,
+    /// The Barnes–Hut far field, if selected ([`Coulomb::with_far_field`]): it then replaces
+    /// the kernel.
+    far: Option<BarnesHut>,
+    /// Beads from which the symmetric kernels use two blocks ([`SYM_SPLIT_MIN`] unless
+    /// overridden by [`Coulomb::with_split_min`]).
+    split_min: usize,
 }
 
 impl Clone for Coulomb {
     fn clone(&self) -> Self {
-        Coulomb { law: self.law, kernel: self.kernel, path: self.path, blocks: Mutex::new(Vec::new()) }
+        Coulomb { law: self.law, kernel: self.kernel, path: self.path, blocks: Mutex::new(Vec::new()), far: self.far.clone(), split_min: self.split_min }
     }
 }
 
 impl std::fmt::Debug for Coulomb {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         // The buffers are scratch: not part of the value.
-        f.debug_struct("Coulomb").field("law", &self.law).field("kernel", &self.kernel).field("path", &self.path).finish()
+        f.debug_struct("Coulomb").field("law", &self.law).field("kernel", &self.kernel).field("path", &self.path).field("far", &self.far).finish()
     }
 }
 
 impl PartialEq for Coulomb {
     fn eq(&self, o: &Self) -> bool {
-        (self.law, self.kernel, self.path) == (o.law, o.kernel, o.path)
+        (self.law, self.kernel, self.path, self.split_min) == (o.law, o.kernel, o.path, o.split_min) && self.far == o.far
     }
 }
 
@@ -369,7 +376,31 @@ impl Coulomb {
                 (p, _) => p.map_or(Path::SymLanes, Path::SymSimd),
             },
         };
-        Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()) }
+        Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()), far: None, split_min: SYM_SPLIT_MIN }
+    }
+
+    /// The same law, summed by the Barnes–Hut octree of [`super::farfield`] with opening angle
+    /// `theta` instead of the direct kernel (every call then goes to the tree). Fails with [`Error::Invalid`] for the softened law (no multipole expansion)
+    /// or θ outside `[0, 1]`.
+    pub fn with_far_field(mut self, theta: f64) -> Result<Self> {
+        super::farfield::check_law(self.law)?;
+        self.far = Some(BarnesHut::new(theta)?);
+        Ok(self)
+    }
+
+    /// The symmetric kernels' two-block threshold moved from [`SYM_SPLIT_MIN`] to `n` beads:
+    /// for measuring where the split pays (`benches/coulomb_split.rs`). The blocks change the
+    /// summation order, so results differ in the last bits from the default's for n between
+    /// the two thresholds; `forces` and `forces_par` still agree bit for bit.
+    #[doc(hidden)]
+    pub fn with_split_min(mut self, n: usize) -> Self {
+        self.split_min = n;
+        self
+    }
+
+    /// The Barnes–Hut opening angle, if the far field is in use.
+    pub fn far_field_theta(&self) -> Option<f64> {
+        self.far.as_ref().map(|f| f.theta())
     }
 
     /// `Kernel::Simd` pinned to a given instruction set, e.g. to test or time the AVX2 path on
@@ -387,14 +418,18 @@ impl Coulomb {
         if !simd.supported() {
             return Err(Error::invalid("coulomb simd path", simd.name(), "not supported by this CPU"));
         }
-        Ok(Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()) })
+        Ok(Coulomb { law, kernel, path, blocks: Mutex::new(Vec::new()), far: None, split_min: SYM_SPLIT_MIN })
     }
 
     /// Size the block buffers of the symmetric kernels for up to `n` beads, so that later calls
     /// with at most `n` beads allocate nothing. A no-op for the full-row kernels and below
     /// [`SYM_SPLIT_MIN`] beads (one block, no buffer); never shrinks.
     pub fn reserve(&mut self, n: usize) {
-        if self.kernel.is_symmetric() && n >= SYM_SPLIT_MIN {
+        if let Some(f) = &mut self.far {
+            f.reserve(n);
+            return;
+        }
+        if self.kernel.is_symmetric() && n >= self.split_min {
             let v = self.blocks.get_mut().unwrap_or_else(|p| p.into_inner());
             let need = SYM_BUF_PER_BEAD * n;
             if v.len() < need {
@@ -444,6 +479,9 @@ impl Coulomb {
         fz: &mut [f64],
     ) -> Result<()> {
         let b = self.check(x, y, z, q, a, fx, fy, fz)?;
+        if let Some(f) = &self.far {
+            return f.forces(x, y, z, q, fx, fy, fz);
+        }
         if self.kernel.is_symmetric() {
             self.symmetric(b, false, fx, fy, fz);
         } else {
@@ -473,6 +511,9 @@ impl Coulomb {
         if n == 0 {
             return Ok(());
         }
+        if let Some(f) = &self.far {
+            return f.forces_par(x, y, z, q, fx, fy, fz);
+        }
         if self.kernel.is_symmetric() {
             self.symmetric(b, true, fx, fy, fz);
             return Ok(());
@@ -495,7 +536,7 @@ impl Coulomb {
     /// run serially or concurrently (`par`), and on however many threads.
     fn symmetric(&self, b: Beads<'_>, par: bool, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
         let n = b.x.len();
-        let nb = sym_blocks(n);
+        let nb = sym_blocks(n, self.split_min);
         if nb == 1 {
             self.sym_block(b, 0, n, [fx, fy, fz]);
         } else {
@@ -644,8 +685,8 @@ struct Block<'a> {
 }
 
 /// Number of row blocks for n beads: a function of n alone (module docs, "Threads").
-fn sym_blocks(n: usize) -> usize {
-    if n >= SYM_SPLIT_MIN { SYM_BLOCKS } else { 1 }
+fn sym_blocks(n: usize, split_min: usize) -> usize {
+    if n >= split_min { SYM_BLOCKS } else { 1 }
 }
 
 /// Block boundaries `0 = s_0 < s_1 < … < s_B = n` of about equal work. Row i costs
@@ -737,6 +778,27 @@ pub fn coulomb_par(
     fz: &mut [f64],
 ) -> Result<()> {
     Coulomb::new(law, kernel).forces_par(x, y, z, q, a, fx, fy, fz)
+}
+
+/// `Σ_{j ∈ [lo, hi)} q_j (r − r_j)/|r − r_j|³` over a contiguous range of points, pairs with
+/// `R² < TINY_R2` skipped (the self-term too): the direct near field of the Barnes–Hut tree's
+/// leaves. `avx2` selects the AVX2 + FMA sqrt + div vectors and must only be true where
+/// `SimdPath::Avx2.supported()`; else the portable 8 lanes. All slices have length ≥ `hi`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn inv_square_segment(avx2: bool, x: &[f64], y: &[f64], z: &[f64], q: &[f64], lo: usize, hi: usize, r: [f64; 3]) -> [f64; 3] {
+    assert!(hi <= x.len() && hi <= y.len() && hi <= z.len() && hi <= q.len() && lo <= hi);
+    let b = Beads { x, y, z, q, a: &[] };
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: the caller only passes `avx2` where the CPU supports AVX2 + FMA; the range
+        // lies in every slice (asserted).
+        return unsafe { x86::segment_inv256(b, lo, hi, r) };
+    }
+    let _ = avx2;
+    let mut acc = [[0.0; LANES]; 3];
+    lanes_segment::<INV>(b, lo, hi, r[0], r[1], r[2], 0.0, &mut acc);
+    lanes_reduce(&acc)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1265,6 +1327,19 @@ mod x86 {
                 pairs256::<M>(b, j, k, ri, acc);
             }
         }
+    }
+
+    /// The inverse-square sum of `j ∈ [lo, hi)` at `r` by the exact AVX2 vectors.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 + FMA; `lo ≤ hi ≤` every slice's length.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn segment_inv256(b: Beads<'_>, lo: usize, hi: usize, r: [f64; 3]) -> [f64; 3] {
+        let ri = [_mm256_set1_pd(r[0]), _mm256_set1_pd(r[1]), _mm256_set1_pd(r[2]), _mm256_setzero_pd()];
+        let mut acc = [_mm256_setzero_pd(); 3];
+        // SAFETY: the caller's contract.
+        unsafe { segment256::<INV, false>(b, lo, hi, ri, &mut acc) };
+        reduce256(acc)
     }
 
     #[target_feature(enable = "avx2,fma")]

@@ -13,6 +13,7 @@ pub mod coulomb;
 pub mod diagnose;
 pub mod dt;
 pub mod export;
+pub mod farfield;
 pub mod imex;
 pub mod import;
 pub mod legacy;

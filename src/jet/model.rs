@@ -339,7 +339,11 @@ impl JetModel {
             next_id: 0,
             clip,
             stretch,
-            coulomb: Coulomb::new(law, Kernel::best()),
+            coulomb: match f.coulomb.as_ref().and_then(|c| c.barnes_hut_theta()) {
+                None => Coulomb::new(law, Kernel::best()),
+                // Scene::parse checked θ and the law; repeated for scenes edited in code.
+                Some(theta) => Coulomb::new(law, Kernel::best()).with_far_field(theta)?,
+            },
             noise: ConstantNoise::none(),
             groups: NoiseGroups { groups: vec![] },
             scratch: Mutex::new(Scratch::default()),
@@ -465,6 +469,12 @@ impl JetModel {
         if self.terms.lift {
             grow(self.split.get_mut().unwrap_or_else(|p| p.into_inner()), 14 * n);
         }
+    }
+
+    /// The Barnes–Hut opening angle when the scene selects the Coulomb far field
+    /// (`[forces.coulomb] far_field = "barnes-hut"`); `None` for the exact direct sum.
+    pub fn coulomb_far_field_theta(&self) -> Option<f64> {
+        self.coulomb.far_field_theta()
     }
 
     /// Number of jet beads.

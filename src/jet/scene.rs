@@ -142,10 +142,29 @@ pub struct FieldTable {
     pub potential_v: f64,
 }
 
-/// `[forces.coulomb]`.
+/// `[forces.coulomb]`: the exact direct sum, or with `far_field = "barnes-hut"` the octree
+/// approximation of [`super::farfield`] with opening angle `theta` (default 0.5, in `[0, 1]`;
+/// inverse-square law only).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CoulombTable {}
+pub struct CoulombTable {
+    /// `"barnes-hut"`, or absent for the direct sum.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub far_field: Option<String>,
+    /// Opening angle θ of the far field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta: Option<f64>,
+}
+
+/// Default opening angle of `far_field = "barnes-hut"`.
+pub const DEFAULT_THETA: f64 = 0.5;
+
+impl CoulombTable {
+    /// The Barnes–Hut opening angle if the far field is selected (validated by `Scene::parse`).
+    pub fn barnes_hut_theta(&self) -> Option<f64> {
+        self.far_field.as_ref().map(|_| self.theta.unwrap_or(DEFAULT_THETA))
+    }
+}
 
 /// Stress constitutive law (model.md §4.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -204,7 +223,7 @@ pub struct ForcesTable {
     pub gravity: Option<GravityTable>,
     /// External field.
     pub field: Option<FieldTable>,
-    /// Coulomb repulsion (direct sum, nozzle charge included).
+    /// Coulomb repulsion (direct sum or Barnes–Hut far field, nozzle charge included).
     pub coulomb: Option<CoulombTable>,
     /// Viscoelastic stress.
     pub viscoelastic: Option<ViscoelasticTable>,
@@ -458,6 +477,32 @@ impl Scene {
         }
         if let Some(e) = &f.field {
             finite("forces.field.potential_v", e.potential_v)?;
+        }
+        if let Some(c) = &f.coulomb {
+            match c.far_field.as_deref() {
+                None => {
+                    if let Some(th) = c.theta {
+                        return Err(err("forces.coulomb.theta", th.to_string(), "is the far field's opening angle: give far_field = \"barnes-hut\" too, or remove it (the direct sum is exact)"));
+                    }
+                }
+                Some("barnes-hut") => {
+                    if let Some(th) = c.theta {
+                        if !(0.0..=1.0).contains(&th) {
+                            return Err(err("forces.coulomb.theta", th.to_string(), "the opening angle must lie in [0, 1] (0: exact, 0.5 usual, larger: faster and less accurate)"));
+                        }
+                    }
+                    if conv.coulomb != CoulombLaw::InverseSquare {
+                        return Err(err(
+                            "forces.coulomb.far_field",
+                            "\"barnes-hut\"".into(),
+                            "needs the inverse-square Coulomb law, but the conventions give the softened law (JETSPIN 1.21's D = R + a of each pair's upstream bead has no multipole expansion); use conventions \"jetspin-1.20\" or convention_overrides.coulomb = \"inverse-square\", or remove far_field",
+                        ));
+                    }
+                }
+                Some(other) => {
+                    return Err(err("forces.coulomb.far_field", format!("\"{other}\""), "valid: \"barnes-hut\" (absent: the exact direct sum)"));
+                }
+            }
         }
         for (present, key) in [(f.drag.is_some(), "forces.drag"), (f.lift.is_some(), "forces.lift")] {
             if present && spec.air.is_none() {
