@@ -14,6 +14,7 @@
 
 mod common;
 mod extreme;
+mod farfield;
 mod jet_compare;
 mod jet_paper;
 mod strong_orders;
@@ -74,12 +75,18 @@ const EXPERIMENTS: &[Experiment] = &[
         compute: jet_compare::compute,
         plot: jet_compare::plot,
     },
+    Experiment {
+        name: "farfield",
+        about: "Barnes-Hut Coulomb far field against the direct SIMD sum: force error and CPU time per evaluation on a jet-like helix, N x theta",
+        compute: farfield::compute,
+        plot: farfield::plot,
+    },
 ];
 
 /// Regenerate the paper's data (paper/data/*.csv, *.json) and figures (paper/figures/*.svg).
 ///
 /// Default: the quick tier of every experiment. Experiments: strong_orders, weak_orders,
-/// work_precision, extreme, jet_paper, jet_compare.
+/// work_precision, extreme, jet_paper, jet_compare, farfield.
 #[derive(Debug, Parser)]
 #[command(name = "experiments", about, long_about)]
 struct Args {
