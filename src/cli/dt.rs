@@ -689,6 +689,16 @@ fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
     }
     if let Some(p) = r.chosen_point() {
         line(&format!("adaptive {} tol = {:.3e}", p.scheme, step_value(p)), p);
+        // The recommended step is the cheapest ladder step from which every finer one meets.
+        if let Some(f) = r.recommended_point() {
+            println!(
+                "  adaptive / fixed drift evaluations: {:.0} / {:.0} = {:.3} ({})",
+                p.drift_evals,
+                f.drift_evals,
+                p.drift_evals / f.drift_evals,
+                if p.drift_evals < f.drift_evals { "adaptive is cheaper than the recommended fixed step, the cheapest safe one" } else { "adaptive is NOT cheaper" }
+            );
+        }
     }
     for p in &r.verify {
         let what = match p.stepping {
@@ -845,8 +855,10 @@ fn write_scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
         let pts = r.levels.iter().filter_map(|p| p.stat(o).map(|s| (step_value(p), s.error, s.ci_low, s.ci_high))).collect();
         series.push(Series { label: format!("{} {}, fixed h (95% t-CI)", cfg.scheme, o.name()), points: pts });
         series.push(Series { label: format!("tolerance {} = {tol:.1e}", o.name()), points: vec![(hmin, tol, tol, tol), (hmax, tol, tol, tol)] });
-        let ad: Vec<(f64, f64, f64, f64)> =
+        let mut ad: Vec<(f64, f64, f64, f64)> =
             r.probes.iter().filter(|p| p.h_mean.is_finite() && p.h_mean > 0.0).filter_map(|p| p.stat(o).map(|s| (p.h_mean, s.error, s.ci_low, s.ci_high))).collect();
+        // Probes come in search order; the curve runs along the mean step.
+        ad.sort_by(|a, b| a.0.total_cmp(&b.0));
         if !ad.is_empty() {
             let name = cfg.adaptive_scheme.map(|s| s.to_string()).unwrap_or_default();
             series.push(Series { label: format!("{name} adaptive {}, at its mean step", o.name()), points: ad });

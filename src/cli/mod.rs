@@ -55,6 +55,10 @@ enum Command {
     /// DIR/calibration.csv (error against tol), and fixed and adaptive on one figure against
     /// run time (DIR/work_precision.svg) and against drift evaluations
     /// (DIR/work_precision_evals.svg).
+    /// With --scene FILE (a jet) instead of --problem: the relative error of t_first and
+    /// λ(t_first) against one reference on the same paths, fixed steps --dts (seconds) and
+    /// --adaptive --tols, CPU seconds per path and drift evaluations (same file names; every
+    /// run in DIR/work_precision_paths.csv).
     /// Example: jetsde work-precision --problem double-well --schemes sra1,em --adaptive --tols 1e-2,1e-3,1e-4 --out out/wp
     WorkPrecision(WpArgs),
     /// Time-step selection: the largest fixed step whose error meets --tol with 95 %
@@ -65,7 +69,12 @@ enum Command {
     /// adaptive_error,adaptive_ci_high,drift_evals_fixed,drift_evals_adaptive,...),
     /// DIR/dt_levels.csv, DIR/dt_adaptive.csv, DIR/dt.svg (error against h, the chosen point
     /// marked) and DIR/meta.json.
+    /// With --scene FILE (a jet): the relative error of t_first and λ(t_first) against a fine
+    /// fixed-step reference on the same Brownian tree path, over a ladder --dts, one dt.csv
+    /// row per observable (error_kind = relative), every run in DIR/dt_paths.csv; --verify N
+    /// re-tests the recommended step and the chosen tolerance on N independent paths.
     /// Example: jetsde dt --problem ou --scheme em --tol 1e-2 --out out/dt
+    /// Example: jetsde dt --scene experiments/scenes/paper-case-2.toml --scheme legacy-jetspin --adaptive-scheme sra3 --tol t_first=5e-4,lambda=1e-2 --dts 2e-7,1e-7,5e-8 --reference-dt 1.25e-8 --paths 8 --verify 6 --out out/dt-case2
     Dt(dt::DtArgs),
     /// Run one jet trajectory of a scene (see experiments/scenes/).
     ///
