@@ -21,6 +21,11 @@
 //! their `par2` forms, for the n from which two threads pay. (Below
 //! `coulomb::SYM_SPLIT_MIN` the symmetric `forces_par` is the serial call.)
 //!
+//! Group `coulomb-farfield/N=<n>` (n = 2000, 5000, 20000; inverse-square, one thread): on the
+//! jet-like helix `farfield::jet_helix(n)`, `direct` (`Kernel::Symmetric`, best path) against
+//! the Barnes–Hut far field `bh-theta=<θ>` for θ = 0.3, 0.5, 0.7 (tree built in every call).
+//! Only this group: `cargo bench --bench coulomb -- --noplot farfield`.
+//!
 //! The symmetric kernels' block buffers are reserved before timing (as the jet does).
 //!
 //! Run: `cargo bench --bench coulomb -- --noplot` (one group: append e.g. `'N=2000/'`).
@@ -130,6 +135,18 @@ fn bench(c: &mut Criterion) {
         time(&mut g, "simd-par2".into(), &simd, &s, Some(&pool));
         time(&mut g, "sym".into(), &sym, &s, None);
         time(&mut g, "sym-par2".into(), &sym, &s, Some(&pool));
+        g.finish();
+    }
+    for n in [2000, 5000, 20000] {
+        let [x, y, z, q] = jetsde::jet::farfield::jet_helix(n);
+        let s = State { x, y, z, q, a: vec![] };
+        let mut g = c.benchmark_group(format!("coulomb-farfield/N={n}"));
+        g.throughput(Throughput::Elements((n * (n - 1)) as u64));
+        time(&mut g, "direct".into(), &reserved(Coulomb::new(law, Kernel::Symmetric), n), &s, None);
+        for theta in [0.3, 0.5, 0.7] {
+            let k = reserved(Coulomb::new(law, Kernel::Symmetric).with_far_field(theta).expect("1/R² law"), n);
+            time(&mut g, format!("bh-theta={theta}"), &k, &s, None);
+        }
         g.finish();
     }
 }

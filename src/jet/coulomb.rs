@@ -198,6 +198,14 @@ const SYM_BLOCKS: usize = 2;
 
 /// From this many beads on the symmetric kernels split the triangle into `SYM_BLOCKS` (2) blocks
 /// (concurrent in [`Coulomb::forces_par`]); below it they use one block and no buffer.
+///
+/// Two free cores (earlier session, module docs "Threads"): 1.22× at n = 100, 1.31× at 150,
+/// 1.68× at 200. Re-measured 2026-12-13 with `benches/coulomb_split.rs` (one block serial
+/// against two blocks on a 2-thread pool, wall time, 41 interleaved samples), twice, while two
+/// other sessions kept both cores busy: min/min 0.96 at n = 40, 0.98 at 60–80, 0.99 at
+/// 100–300, 1.00 at 500 — the second thread never ran alongside, so these runs show only the
+/// split's cost (≤ 1 % from n = 100) and no gain. Without a free-core measurement of this
+/// code below 150 the threshold stays.
 pub const SYM_SPLIT_MIN: usize = 150;
 
 /// Buffer values per bead: three components for each block after the first.
