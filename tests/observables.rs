@@ -54,6 +54,9 @@ fn profiles_and_stationary_means_on_a_circular_arc() {
     assert!((st.theta_paper_deg.mean - half).abs() < 1e-10);
     assert!((st.theta_full_deg.mean - 2.0 * half).abs() < 1e-10);
     assert!((st.tortuosity.mean - n as f64 * l / lead.norm()).abs() < 1e-10);
+    // Table 3's Λ: λ over the collector distance, not over |r_lead|.
+    assert!((st.tortuosity_collector.mean - n as f64 * l / model.collector).abs() < 1e-10);
+    assert!((st.tortuosity_collector.mean - st.tortuosity.mean).abs() > 1e-3, "the two definitions must differ off the axis");
     let a = (model.beads.volume[0] / (std::f64::consts::PI * l)).sqrt();
     let bins = obs.profiles.as_ref().unwrap();
     for (i, b) in bins.iter().enumerate() {
@@ -148,7 +151,7 @@ fn ensemble_late_observables_equal_merged_single_runs() {
     assert_eq!(e.fibre_radius, m.fibre_radius);
     assert_eq!(e.profiles.as_ref().map(|p| p.len()), Some(10));
     let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    for row in ["t_first,", "theta_full_deg,", "lambda_stationary,", "tortuosity_stationary,"] {
+    for row in ["t_first,", "theta_full_deg,", "lambda_stationary,", "tortuosity_stationary,", "tortuosity_collector,"] {
         assert!(summary.lines().any(|l| l.starts_with(row)), "summary.csv lacks {row}:\n{summary}");
     }
     for f in ["first_hit.csv", "stationary_trajectories.csv", "stationary.csv", "profiles.csv", "density.csv", "density.vtk", "deposition.csv", "fibre_radius.csv"] {

@@ -43,7 +43,8 @@
 //! * fibre radius: `a0 √(l_step/l)` of every bead removed inside the window, `l` its distance
 //!   to the next bead at removal (JETSPIN's `rc`, model.md §4.12).
 //! * stationary means: time means over the window of Θ (both the paper's `atan` half angle
-//!   and the full aperture `2 atan`, the one Table 3 reports), λ and Λ, with their time
+//!   and the full aperture `2 atan`, the one Table 3 reports), λ and Λ (both λ/|r_lead| and
+//!   λ/h, JETSPIN's `rlp`, the one Table 3 reports: [`Stationary::tortuosity_collector`]), with their time
 //!   standard deviation. Across an ensemble, the mean is the mean of the trajectories' time
 //!   means; the paper's "standard deviation of distribution" is read as the SD of all samples
 //!   pooled over trajectories (Θ's ±1.2–2.9° cannot be a spread of 0.5-s time means), and the
@@ -380,8 +381,15 @@ pub struct Stationary {
     pub theta_paper_deg: Moments,
     /// Jet length λ (m).
     pub lambda: Moments,
-    /// Tortuosity Λ.
+    /// Tortuosity Λ = λ/|r_lead| (model.md §4.12, the leading bead's distance from the
+    /// origin; Table 2's definition).
     pub tortuosity: Moments,
+    /// λ/h with h the collector distance: JETSPIN's printed `rlp`. Table 3's Λ is this one:
+    /// in the stationary regime the leading bead is the frozen bead on the collector, ~4 cm
+    /// off the axis, so `|r_lead|` exceeds h by ~3 % and the two differ by that much, and the
+    /// paper's Table 3 Λ equals its λ/16 cm in all three cases (13.36, 16.6, 17.4 against
+    /// 13.4, 16.7, 17.5) while its λ/|r_lead| would be ~3 % lower.
+    pub tortuosity_collector: Moments,
 }
 
 impl Stationary {
@@ -390,6 +398,7 @@ impl Stationary {
         self.theta_paper_deg.merge(&o.theta_paper_deg);
         self.lambda.merge(&o.lambda);
         self.tortuosity.merge(&o.tortuosity);
+        self.tortuosity_collector.merge(&o.tortuosity_collector);
     }
 }
 
@@ -526,7 +535,7 @@ pub struct Observations {
     /// Stationary Θ, λ, Λ.
     pub stationary: Option<Stationary>,
     /// Per-trajectory time means (for the ensemble's between-trajectory spread).
-    pub trajectory_means: Vec<[f64; 4]>,
+    pub trajectory_means: Vec<[f64; 5]>,
     /// Profiles along s.
     pub profiles: Option<Vec<SBin>>,
     /// Density field.
@@ -594,6 +603,7 @@ impl Observations {
             st.theta_full_deg.push(2.0 * half);
             st.lambda.push(lambda);
             st.tortuosity.push(lambda / lead.norm());
+            st.tortuosity_collector.push(lambda / model.collector);
         }
         if let Some(bins) = self.profiles.as_mut() {
             let nb = bins.len();
@@ -641,7 +651,13 @@ impl Observations {
     /// Close one trajectory: remember its time means for the ensemble spread.
     pub fn finish_trajectory(&mut self) {
         if let Some(s) = &self.stationary {
-            self.trajectory_means.push([s.theta_full_deg.mean_or_nan(), s.theta_paper_deg.mean_or_nan(), s.lambda.mean_or_nan(), s.tortuosity.mean_or_nan()]);
+            self.trajectory_means.push([
+                s.theta_full_deg.mean_or_nan(),
+                s.theta_paper_deg.mean_or_nan(),
+                s.lambda.mean_or_nan(),
+                s.tortuosity.mean_or_nan(),
+                s.tortuosity_collector.mean_or_nan(),
+            ]);
         }
     }
 
@@ -674,11 +690,12 @@ impl Observations {
     /// SD, SE from the trajectory means, trajectories, samples).
     pub fn stationary_rows(&self) -> Vec<(&'static str, &'static str, f64, f64, f64, usize, u64)> {
         let Some(s) = &self.stationary else { return Vec::new() };
-        let items: [(&str, &str, &Moments); 4] = [
+        let items: [(&str, &str, &Moments); 5] = [
             ("theta_full_deg", "deg", &s.theta_full_deg),
             ("theta_paper_deg", "deg", &s.theta_paper_deg),
             ("lambda_stationary", "m", &s.lambda),
             ("tortuosity_stationary", "1", &s.tortuosity),
+            ("tortuosity_collector", "1", &s.tortuosity_collector),
         ];
         items
             .iter()

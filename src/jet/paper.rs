@@ -47,11 +47,12 @@ pub const TABLE2: [(u32, [Published; 4]); 3] = [
 ];
 
 /// Table 3 (stationary regime): the full aperture Θ (the code's `angl`, model.md §4.12),
-/// λ, Λ.
+/// λ, and Λ as λ/h, JETSPIN's printed `rlp` (`tortuosity_collector`; see
+/// [`super::observables::Stationary::tortuosity_collector`] for why not λ/|r_lead|).
 pub const TABLE3: [(u32, [Published; 3]); 3] = [
-    (1, [p("theta_full_deg", "deg", 28.1, 1.2), p("lambda_stationary", "m", 2.138, 0.022), p("tortuosity_stationary", "1", 13.4, 0.1)]),
-    (2, [p("theta_full_deg", "deg", 30.1, 2.8), p("lambda_stationary", "m", 2.66, 0.12), p("tortuosity_stationary", "1", 16.7, 0.8)]),
-    (3, [p("theta_full_deg", "deg", 29.6, 2.9), p("lambda_stationary", "m", 2.79, 0.13), p("tortuosity_stationary", "1", 17.5, 0.9)]),
+    (1, [p("theta_full_deg", "deg", 28.1, 1.2), p("lambda_stationary", "m", 2.138, 0.022), p("tortuosity_collector", "1", 13.4, 0.1)]),
+    (2, [p("theta_full_deg", "deg", 30.1, 2.8), p("lambda_stationary", "m", 2.66, 0.12), p("tortuosity_collector", "1", 16.7, 0.8)]),
+    (3, [p("theta_full_deg", "deg", 29.6, 2.9), p("lambda_stationary", "m", 2.79, 0.13), p("tortuosity_collector", "1", 17.5, 0.9)]),
 ];
 
 /// Table 2's tolerance for our mean: the paper's bar widened by the Monte-Carlo error of both

@@ -1226,7 +1226,7 @@ pub fn mean_sd(v: &[f64]) -> MeanSd {
 pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase", "v_jet_x", "t_any"];
 
 /// Header of `stationary_trajectories.csv`: each trajectory's time means over its window.
-pub const STATIONARY_HEADER: &[&str] = &["trajectory", "theta_full_deg", "theta_paper_deg", "lambda", "tortuosity", "samples"];
+pub const STATIONARY_HEADER: &[&str] = &["trajectory", "theta_full_deg", "theta_paper_deg", "lambda", "tortuosity", "tortuosity_collector", "samples"];
 
 /// What an ensemble returns.
 #[derive(Debug, Clone)]
@@ -1368,7 +1368,7 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
             let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit, None)?;
             if let (Some(w), Some(s)) = (&stat_csv, &r.stationary) {
                 let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
-                w.row([i.to_string(), num(s.theta_full_deg.mean_or_nan()), num(s.theta_paper_deg.mean_or_nan()), num(s.lambda.mean_or_nan()), num(s.tortuosity.mean_or_nan()), s.lambda.n.to_string()])?;
+                w.row([i.to_string(), num(s.theta_full_deg.mean_or_nan()), num(s.theta_paper_deg.mean_or_nan()), num(s.lambda.mean_or_nan()), num(s.tortuosity.mean_or_nan()), num(s.tortuosity_collector.mean_or_nan()), s.lambda.n.to_string()])?;
                 w.flush()?;
             }
             progress();
