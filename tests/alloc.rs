@@ -8,7 +8,7 @@ use jetsde::catalogue::{TestProblem, gbm::Gbm, kubo::Kubo, maxwell::Maxwell, til
 use jetsde::control::ConstantStep;
 use jetsde::observe::SaveAt;
 use jetsde::scheme::{self, SchemeName};
-use jetsde::sde::{Diffusion, Sde};
+use jetsde::sde::Diffusion;
 use jetsde::solve::{SolveOptions, Workspace, solve};
 
 // Per-thread count: the test harness's own threads may allocate while the loop runs.
