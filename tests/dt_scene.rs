@@ -171,6 +171,47 @@ fn dt_scene_verify_runs_independent_paths() {
     assert!(read_csv(&out.join("dt_levels.csv")).iter().any(|l| l["stage"] == "2"));
 }
 
+/// `--kind weak` on a scene: each level's error is `|mean_i (q_h − q_ref)/|q_ref||` over the
+/// paths, recomputed here from the runs in `dt_paths.csv` (signed differences per trajectory,
+/// reference at its step), and never above the strong error of the same runs (triangle
+/// inequality), which a strong run on the same seed reports.
+#[test]
+fn dt_scene_weak_error_is_the_bias_of_the_mean() {
+    let dir = tmp("weak");
+    let scene = short_scene(&dir, 0.02, true);
+    let run = |kind: &str| {
+        let out = dir.join(kind);
+        let o = jetsde()
+            .args(["dt", "--scene"])
+            .arg(&scene)
+            .args(["--scheme", "legacy-jetspin", "--no-adaptive", "--kind", kind, "--tol", "1e-2"])
+            .args(["--dts", "4e-7,2e-7", "--paths", "4", "--reference-dt", "5e-8", "--reference-check-paths", "1", "--seed", "5", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (weak, strong) = (run("weak"), run("strong"));
+    assert!(read_csv(&weak.join("dt.csv")).iter().all(|r| r["kind"] == "weak"));
+    let paths = read_csv(&weak.join("dt_paths.csv"));
+    let at = |h: f64, traj: &str| paths.iter().find(|r| f(r, "h") == h && r["trajectory"] == traj && r["seed"] == "5").unwrap_or_else(|| panic!("no run h = {h}, trajectory {traj}"));
+    let (wl, sl) = (read_csv(&weak.join("dt_levels.csv")), read_csv(&strong.join("dt_levels.csv")));
+    for h in [4e-7, 2e-7] {
+        for obs in ["t_first", "lambda"] {
+            let d: Vec<f64> = (0..4).map(|i| {
+                let (q, r) = (f(at(h, &i.to_string()), obs), f(at(5e-8, &i.to_string()), obs));
+                (q - r) / r.abs()
+            }).collect();
+            let want = (d.iter().sum::<f64>() / 4.0).abs();
+            let pick = |l: &[HashMap<String, String>]| f(l.iter().find(|r| f(r, "h") == h && r["target"] == obs && r["stage"] == "1").unwrap(), "error");
+            let (w, st) = (pick(&wl), pick(&sl));
+            assert!((w - want).abs() <= 1e-9 * want.max(1e-300), "{obs} at {h}: weak {w} vs recomputed {want}");
+            assert!(w <= st * (1.0 + 1e-12), "{obs} at {h}: weak {w} above strong {st}");
+        }
+    }
+}
+
 /// `jetsde work-precision --scene` writes fixed and adaptive rows with intervals against run
 /// time and drift evaluations, both figures, every path's runs and meta.json.
 #[test]
@@ -232,8 +273,6 @@ fn dt_scene_bad_input_is_a_clear_error() {
     assert!(e.contains("--tol") && e.contains("lambda"), "{e}");
     let e = err(&["--tol", "1e-3"], &nocoll);
     assert!(e.contains("--scene") && e.contains("collector") && e.contains("t_first"), "{e}");
-    let e = err(&["--tol", "1e-3", "--kind", "weak"], &scene);
-    assert!(e.contains("--kind") && e.contains("strong"), "{e}");
     let e = err(&["--tol", "1e-3", "--dts", "1e-7,-1"], &scene);
     assert!(e.contains("--dts"), "{e}");
     let e = err(&["--tol", "1e-3"], &dir.join("missing.toml"));

@@ -32,7 +32,8 @@ pub(super) struct DtArgs {
     #[arg(long, allow_hyphen_values = true)]
     tol: String,
     /// strong (pathwise error against the exact or a fine reference on the same path) or weak
-    /// (error of an exact moment; not with --scene).
+    /// (error of an exact moment; with --scene the bias |mean (q_h − q_ref)/|q_ref|| of the
+    /// first-hit observables, coupled on the same paths).
     #[arg(long, value_enum, default_value_t = Kind::Strong)]
     kind: Kind,
     /// The controlled quantity: strong `norm` (default) or a component `x0`, `x1`, …; weak a
@@ -596,10 +597,11 @@ fn jet_runs(
     cell: f64,
     max_time: f64,
     estimator: &str,
+    weak: bool,
 ) -> Result<JetRuns> {
     let mut adaptive = JetAdaptive::new(1e-3);
     adaptive.estimator = Estimator::parse(estimator)?;
-    Ok(JetRuns { targets, paths, seed, reference, reference_dt, reference_check_paths: check_paths, cell, max_time, adaptive })
+    Ok(JetRuns { targets, paths, seed, reference, reference_dt, reference_check_paths: check_paths, cell, max_time, adaptive, weak })
 }
 
 fn load_scene(file: &Path) -> Result<crate::jet::scene::Scene> {
@@ -616,9 +618,6 @@ fn step_value(p: &JetPoint) -> f64 {
 
 fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
     let start = Instant::now();
-    if a.kind == Kind::Weak {
-        return Err(Error::invalid("--kind", "weak", "with --scene only strong errors (same path, first-hit observables) are available"));
-    }
     let targets = jdt::parse_targets(a.observable.as_deref(), &a.tol)?;
     let scheme = JetScheme::parse(&a.scheme)?;
     let adaptive_scheme = JetScheme::parse(a.adaptive_scheme.as_deref().unwrap_or(&a.scheme))?;
@@ -633,7 +632,7 @@ fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
         None => jdt::default_cell(&a.dts.iter().copied().chain([reference_dt, 0.5 * reference_dt]).collect::<Vec<_>>())?,
     };
     let sc = load_scene(file)?;
-    let runs = jet_runs(targets, a.paths.unwrap_or(12), a.seed, reference, reference_dt, a.reference_check_paths, cell, a.max_time, &a.estimator)?;
+    let runs = jet_runs(targets, a.paths.unwrap_or(12), a.seed, reference, reference_dt, a.reference_check_paths, cell, a.max_time, &a.estimator, a.kind == Kind::Weak)?;
     let cfg = JetDtConfig {
         runs,
         scheme,
@@ -749,7 +748,7 @@ fn write_scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
             num(sa.map_or(nan, |s| s.ci_high)),
             num(rec.map_or(nan, |p| p.drift_evals)),
             num(ch.map_or(nan, |p| p.drift_evals)),
-            "strong".into(),
+            if cfg.runs.weak { "weak" } else { "strong" }.into(),
             o.name().into(),
             cfg.runs.paths.to_string(),
             cfg.runs.seed.to_string(),
@@ -920,7 +919,7 @@ pub(super) fn scene_work_precision(
         None => jdt::default_cell(&dts.iter().copied().chain([reference_dt, 0.5 * reference_dt]).collect::<Vec<_>>())?,
     };
     let sc = load_scene(file)?;
-    let runs = jet_runs(targets, paths, seed, reference, reference_dt, check_paths, cell, max_time, estimator)?;
+    let runs = jet_runs(targets, paths, seed, reference, reference_dt, check_paths, cell, max_time, estimator, false)?;
     let cfg = JetWpConfig { runs, schemes: schemes.clone(), dts: dts.to_vec(), tols: tols.to_vec() };
     make_dir(out)?;
     let pb = Progress::bar(1, "");

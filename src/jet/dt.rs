@@ -279,6 +279,12 @@ pub struct JetRuns {
     pub max_time: f64,
     /// Adaptive settings other than the tolerance (estimator, PI, atol overrides).
     pub adaptive: JetAdaptive,
+    /// Weak instead of strong error: `|(1/M) Σ_i d_i|` with the signed relative differences
+    /// `d_i = (q_h − q_ref)/|q_ref|` on the same paths (the bias of the mean; coupling the two
+    /// runs on one path cancels most of the Monte-Carlo noise of each mean), against the
+    /// strong `(1/M) Σ_i |d_i|`. Its 95 % interval is `|d̄| ± t s_d/√M`, the lower end clipped
+    /// at 0.
+    pub weak: bool,
 }
 
 /// The reference and its check on one path set.
@@ -478,11 +484,15 @@ fn point(runs: &JetRuns, scheme: &JetScheme, stepping: Stepping, stage: u32, sam
         .targets
         .iter()
         .map(|&(o, tol)| {
-            let rel: Vec<f64> = ok.iter().map(|(s, r)| (o.get(s) - o.get(r)).abs() / o.get(r).abs()).collect();
-            let abs = ok.iter().map(|(s, r)| (o.get(s) - o.get(r)).abs()).sum::<f64>() / ok.len().max(1) as f64;
+            // Strong: the mean of |d_i|; weak: |mean of d_i| (see `JetRuns::weak`).
+            let fold = |d: f64| if runs.weak { d } else { d.abs() };
+            let rel: Vec<f64> = ok.iter().map(|(s, r)| fold((o.get(s) - o.get(r)) / o.get(r).abs())).collect();
+            let abs = (ok.iter().map(|(s, r)| fold(o.get(s) - o.get(r))).sum::<f64>() / ok.len().max(1) as f64).abs();
             let (e, se) = if failed == 0 && rel.len() >= 2 { crate::study::mean_se(&rel) } else { (f64::INFINITY, f64::NAN) };
+            let e = e.abs();
             let hi = if failed == 0 { e + tq * se } else { f64::INFINITY };
-            ErrorStat { observable: o, error: e, se, ci_low: e - tq * se, ci_high: hi, abs_error: abs, tol, meets: hi <= tol }
+            let lo = if runs.weak { (e - tq * se).max(0.0) } else { e - tq * se };
+            ErrorStat { observable: o, error: e, se, ci_low: lo, ci_high: hi, abs_error: abs, tol, meets: hi <= tol }
         })
         .collect();
     let n = ok.len().max(1) as f64;
