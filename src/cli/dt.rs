@@ -18,7 +18,7 @@ pub(super) struct DtArgs {
     /// Catalogue problem (see `jetsde list`).
     #[arg(long, required_unless_present = "scene", conflicts_with = "scene")]
     problem: Option<String>,
-    /// A jet scene: the strong error of the first-hit observables t_first and λ(t_first),
+    /// A jet scene: the strong (or, with --kind weak, the weak) error of the first-hit observables t_first and λ(t_first),
     /// relative (|q_h − q_ref|/|q_ref| per path), against a fine fixed-step reference on the
     /// same exact Brownian tree path; the scene's [outputs] are dropped.
     #[arg(long)]
