@@ -31,6 +31,13 @@
 //! jetsde allows it because Kelvin–Voigt is refused with noise, where this scheme reduces to a
 //! deterministic second-order Runge–Kutta method).
 //!
+//! # Coulomb multiple time stepping
+//! With the scene's `[forces.coulomb.multiple_step]` the Coulomb sums of `f⁰` and `Υ±` come
+//! from [`super::mts`] (JETSPIN's `multiple step yes`, model.md §4.10): the exact sum only at
+//! list steps, the inner pairs exactly and the outer force extrapolated in between. The plain
+//! form ignores it. Only this scheme has it: it evaluates the drift in time order, once at
+//! `t_n` and once at `t_n + h`, which the extrapolation relies on.
+//!
 //! # Requirements
 //! The jet model (its state layout `[r | v | σ]`).
 //!
@@ -42,6 +49,7 @@
 //! JETSPIN `integrator_mod.f90`, subroutine `platen` (v1.20); Kloeden & Platen §11.2.
 
 use super::model::JetModel;
+use super::mts::{MtsState, MtsStats, Stage};
 use super::scene::StressModel;
 use crate::scheme::{Scheme, SchemeMeta};
 use crate::sde::{NoiseKind, Sde};
@@ -81,6 +89,8 @@ pub struct LegacyJetspin {
     /// `a±` by `JetModel::drift_pair` (and `a₋ = a₊` without noise); `false` is the plain
     /// form, two independent drift evaluations.
     shared: bool,
+    /// Coulomb multiple time stepping (the scene's `[forces.coulomb.multiple_step]`).
+    mts: Option<MtsState>,
 }
 
 impl LegacyJetspin {
@@ -97,14 +107,21 @@ impl LegacyJetspin {
             srate: vec![0.0; model.n()],
             kv: model.terms.viscoelastic == Some(StressModel::KelvinVoigt),
             shared: true,
+            mts: model.multiple_step.filter(|_| model.terms.coulomb).map(|p| MtsState::new(p, model.conventions.coulomb)),
         }
+    }
+
+    /// Multiple time stepping's counters for the current bead set (the run rebuilds the scheme
+    /// when the bead set changes), if the scene has it.
+    pub fn mts_stats(&self) -> Option<MtsStats> {
+        self.mts.as_ref().map(MtsState::stats)
     }
 
     /// The plain form: `a₊` and `a₋` by two full, independent drift evaluations (three Coulomb
     /// sums per step). The reference for the shared form's test; not for production use.
     #[doc(hidden)]
     pub fn plain(model: &JetModel) -> Self {
-        LegacyJetspin { shared: false, ..Self::new(model) }
+        LegacyJetspin { shared: false, mts: None, ..Self::new(model) }
     }
 }
 
@@ -127,7 +144,13 @@ impl Scheme<JetModel> for LegacyJetspin {
                 self.b[row] = val;
             }
         }
-        model.drift(t, x, &mut self.f0);
+        match self.mts.as_mut() {
+            Some(m) => {
+                m.begin_step();
+                model.drift_mts(t, x, &mut self.f0, m, Stage::Base);
+            }
+            None => model.drift(t, x, &mut self.f0),
+        }
         let sh = h.sqrt();
         if self.shared {
             // Υ₊ into y, Υ₋ into ym: the same positions and stresses, velocities ± b√h.
@@ -142,10 +165,13 @@ impl Scheme<JetModel> for LegacyJetspin {
                 self.ym[i] = v + -self.b[i] * sh;
             }
             if self.b.iter().any(|&b| b != 0.0) {
-                model.drift_pair(t + h, &self.y, &self.ym, &mut self.ap, &mut self.am);
+                model.drift_pair(t + h, &self.y, &self.ym, &mut self.ap, &mut self.am, self.mts.as_mut());
             } else {
                 // Υ₊ = Υ₋ (up to the sign of a zero velocity, which changes no value of the step).
-                model.drift(t + h, &self.y, &mut self.ap);
+                match self.mts.as_mut() {
+                    Some(m) => model.drift_mts(t + h, &self.y, &mut self.ap, m, Stage::Support),
+                    None => model.drift(t + h, &self.y, &mut self.ap),
+                }
                 self.am.copy_from_slice(&self.ap);
             }
         } else {

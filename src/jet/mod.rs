@@ -18,6 +18,7 @@ pub mod imex;
 pub mod import;
 pub mod legacy;
 pub mod model;
+pub mod mts;
 pub mod observables;
 pub mod paper;
 pub mod params;

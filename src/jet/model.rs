@@ -46,6 +46,7 @@ use std::sync::Mutex;
 use nalgebra::Vector3;
 
 use super::coulomb::{Coulomb, Kernel, SYM_SPLIT_MIN};
+use super::mts::{MtsState, MultipleStep, Points, Stage};
 use super::params::{
     Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
 };
@@ -253,6 +254,9 @@ pub struct JetModel {
     /// Imposed strain rate ε̇ (1/s) of the prescribed single element, if any.
     stretch: Option<f64>,
     coulomb: Coulomb,
+    /// `[forces.coulomb.multiple_step]`: Coulomb multiple time stepping, read by
+    /// `legacy-jetspin` ([`super::mts`]); other schemes refuse a scene that has it.
+    pub multiple_step: Option<MultipleStep>,
     noise: ConstantNoise,
     groups: NoiseGroups,
     scratch: Mutex<Scratch>,
@@ -344,6 +348,7 @@ impl JetModel {
                 // Scene::parse checked θ and the law; repeated for scenes edited in code.
                 Some(theta) => Coulomb::new(law, Kernel::best()).with_far_field(theta)?,
             },
+            multiple_step: f.coulomb.as_ref().and_then(|c| c.multiple_step),
             noise: ConstantNoise::none(),
             groups: NoiseGroups { groups: vec![] },
             scratch: Mutex::new(Scratch::default()),
@@ -624,7 +629,17 @@ impl JetModel {
     pub(crate) fn drift_with(&self, t: f64, x: &[f64], out: &mut [f64], mask: TermMask) {
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
-        let act = self.position_part(t, x, mask, s);
+        let act = self.position_part(t, x, mask, s, None);
+        self.velocity_part(t, x, out, &act, s);
+    }
+
+    /// The full drift with the Coulomb sum by multiple time stepping ([`super::mts`]): the
+    /// base evaluation of a `legacy-jetspin` step. Allocation-free like the drift (but see
+    /// [`MtsState::forces`]).
+    pub(crate) fn drift_mts(&self, t: f64, x: &[f64], out: &mut [f64], mts: &mut MtsState, stage: Stage) {
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        let act = self.position_part(t, x, TermMask::ALL, s, Some((mts, stage)));
         self.velocity_part(t, x, out, &act, s);
     }
 
@@ -636,13 +651,15 @@ impl JetModel {
     /// lift, `l̇` and the stress rates, which read velocities, once per state. Each output
     /// equals the corresponding [`Sde::drift`] call as `f64` values (every value goes through
     /// the same operations in the same order; tests/legacy.rs). The position and stress rows
-    /// of `x_m` are not read: they must equal `x_p`'s. Allocation-free like the drift.
-    pub(crate) fn drift_pair(&self, t: f64, x_p: &[f64], x_m: &[f64], out_p: &mut [f64], out_m: &mut [f64]) {
+    /// of `x_m` are not read: they must equal `x_p`'s. With `mts` the Coulomb sum is that of
+    /// multiple time stepping's supporting values ([`super::mts`]). Allocation-free like the
+    /// drift.
+    pub(crate) fn drift_pair(&self, t: f64, x_p: &[f64], x_m: &[f64], out_p: &mut [f64], out_m: &mut [f64], mts: Option<&mut MtsState>) {
         let n = self.n();
         debug_assert!(x_p[..3 * n] == x_m[..3 * n] && x_p[6 * n..] == x_m[6 * n..], "drift_pair: states differ off the velocities");
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
-        let act = self.position_part(t, x_p, TermMask::ALL, s);
+        let act = self.position_part(t, x_p, TermMask::ALL, s, mts.map(|m| (m, Stage::Support)));
         self.velocity_part(t, x_p, out_p, &act, s);
         self.velocity_part(t, x_m, out_m, &act, s);
     }
@@ -651,7 +668,8 @@ impl JetModel {
     /// `1..=N` (no `l̇`), the curvature vectors, the Coulomb sum, and per free bead the sum of
     /// the velocity-independent forces (gravity, field, Coulomb, viscoelastic, surface tension,
     /// in that order) into `s.fpos`. Returns the terms this evaluation includes.
-    fn position_part(&self, t: f64, x: &[f64], mask: TermMask, s: &mut Scratch) -> Terms {
+    /// With `mts` the Coulomb sum comes from multiple time stepping for that stage.
+    fn position_part(&self, t: f64, x: &[f64], mask: TermMask, s: &mut Scratch, mts: Option<(&mut MtsState, Stage)>) -> Terms {
         let n = self.n();
         // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
         let resize = |v: &mut Vec<f64>, len: usize| {
@@ -730,10 +748,11 @@ impl JetModel {
             let (fx, fy, fz) = (&mut s.fx[..np], &mut s.fy[..np], &mut s.fz[..np]);
             // Threads from the symmetric kernel's SYM_SPLIT_MIN points on (coulomb.rs,
             // "Threads"); bit-identical to the serial sum either way.
-            let res = if np >= SYM_SPLIT_MIN {
-                self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz)
-            } else {
-                self.coulomb.forces(cx, cy, cz, cq, ca, fx, fy, fz)
+            let par = np >= SYM_SPLIT_MIN;
+            let res = match mts {
+                Some((st, stage)) => st.forces(stage, t, Points { x: cx, y: cy, z: cz, q: cq, a: ca }, [fx, fy, fz], &self.coulomb, par),
+                None if par => self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz),
+                None => self.coulomb.forces(cx, cy, cz, cq, ca, fx, fy, fz),
             };
             if res.is_err() {
                 // Only a negative radius (an impossible geometry) is refused: poison the forces

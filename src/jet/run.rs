@@ -95,6 +95,13 @@ impl JetScheme {
     }
 
     fn build(&self, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
+        if model.multiple_step.is_some() && *self != JetScheme::Legacy {
+            return Err(Error::invalid(
+                "forces.coulomb.multiple_step",
+                format!("with --scheme {self}"),
+                "Coulomb multiple time stepping is only in legacy-jetspin, which evaluates the drift in time order (t_n, then t_n + h); remove the table or use --scheme legacy-jetspin",
+            ));
+        }
         match self {
             JetScheme::Generic(s) => scheme::build(model, *s, &model.name),
             JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),

@@ -154,6 +154,10 @@ pub struct CoulombTable {
     /// Opening angle θ of the far field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta: Option<f64>,
+    /// `[forces.coulomb.multiple_step]`: JETSPIN's Coulomb multiple time stepping
+    /// (model.md §4.10, [`super::mts`]), `legacy-jetspin` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multiple_step: Option<super::mts::MultipleStep>,
 }
 
 /// Default opening angle of `far_field = "barnes-hut"`.
@@ -479,6 +483,19 @@ impl Scene {
             finite("forces.field.potential_v", e.potential_v)?;
         }
         if let Some(c) = &f.coulomb {
+            if let Some(ms) = &c.multiple_step {
+                ms.validate("forces.coulomb.multiple_step").map_err(|e| match e {
+                    Error::Invalid { key, value, reason } => Error::Scene { file: file.to_string(), key, reason: format!("value {value}: {reason}") },
+                    e => e,
+                })?;
+                if c.far_field.is_some() {
+                    return Err(err(
+                        "forces.coulomb.multiple_step",
+                        "a table".into(),
+                        "cannot be combined with far_field: multiple time stepping extrapolates the exact direct sum; choose one of the two",
+                    ));
+                }
+            }
             match c.far_field.as_deref() {
                 None => {
                     if let Some(th) = c.theta {
