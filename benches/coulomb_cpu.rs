@@ -16,31 +16,15 @@ use std::hint::black_box;
 
 use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
+use jetsde::report::thread_cpu_ns;
 use rand_core::Rng;
 
 const SIZES: [usize; 4] = [150, 500, 2000, 5000];
 const REPEATS: usize = 15;
 
-#[repr(C)]
-struct Timespec {
-    sec: i64,
-    nsec: i64,
-}
-
-unsafe extern "C" {
-    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-}
-
-/// Linux `CLOCK_THREAD_CPUTIME_ID`.
-const THREAD_CPU: i32 = 3;
-
-/// CPU time of the calling thread, in ns.
+/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`), in ns.
 fn cpu_ns() -> f64 {
-    let mut t = Timespec { sec: 0, nsec: 0 };
-    // SAFETY: `t` is a valid, writable timespec; the clock id is Linux's thread CPU clock.
-    let rc = unsafe { clock_gettime(THREAD_CPU, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    t.sec as f64 * 1e9 + t.nsec as f64
+    thread_cpu_ns().expect("clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed")
 }
 
 struct State {

@@ -14,27 +14,14 @@ use std::hint::black_box;
 
 use jet::H;
 use jetsde::jet::model::JetModel;
+use jetsde::report::thread_cpu_ns;
 use jetsde::sde::{Diffusion, Sde};
 
 type V3 = nalgebra::Vector3<f64>;
 
-#[repr(C)]
-struct Timespec {
-    sec: i64,
-    nsec: i64,
-}
-
-unsafe extern "C" {
-    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-}
-
-/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID` = 3), in ns.
+/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`), in ns.
 fn cpu_ns() -> f64 {
-    let mut t = Timespec { sec: 0, nsec: 0 };
-    // SAFETY: `t` is a valid, writable timespec; 3 is Linux's thread CPU clock.
-    let rc = unsafe { clock_gettime(3, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    t.sec as f64 * 1e9 + t.nsec as f64
+    thread_cpu_ns().expect("clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed")
 }
 
 fn main() {

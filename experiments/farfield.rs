@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel};
 use jetsde::jet::farfield::{BarnesHut, LEAF, abs_force_scale, jet_helix};
 use jetsde::plot::{LogLog, Series};
-use jetsde::report::CsvOut;
+use jetsde::report::{CsvOut, thread_cpu_seconds};
 
 use crate::common::{self, Computed, Ctx, Loaded, Tier, num};
 
@@ -61,23 +61,9 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<()> {
     Ok(())
 }
 
-#[repr(C)]
-struct Timespec {
-    sec: i64,
-    nsec: i64,
-}
-
-unsafe extern "C" {
-    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-}
-
-/// CPU seconds of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID` = 3).
+/// CPU seconds of the calling thread; panics if the clock fails (no time to report).
 fn cpu_s() -> f64 {
-    let mut t = Timespec { sec: 0, nsec: 0 };
-    // SAFETY: `t` is a valid, writable timespec; 3 is Linux's thread CPU clock.
-    let rc = unsafe { clock_gettime(3, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    t.sec as f64 + t.nsec as f64 * 1e-9
+    thread_cpu_seconds().expect("clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed")
 }
 
 /// Minimum over `samples` of the CPU time per call of `f` (each sample ≥ `min_s`).

@@ -213,6 +213,41 @@ pub fn commit() -> String {
     }
 }
 
+/// The calling thread's CPU clock (Linux `CLOCK_THREAD_CPUTIME_ID`) as (seconds, nanoseconds).
+fn thread_cpu_timespec() -> std::io::Result<(i64, i64)> {
+    #[repr(C)]
+    struct Timespec {
+        sec: i64,
+        nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    /// Linux `CLOCK_THREAD_CPUTIME_ID`.
+    const THREAD_CPU: i32 = 3;
+    let mut t = Timespec { sec: 0, nsec: 0 };
+    // SAFETY: `t` is a valid, writable timespec (64-bit Linux layout); the clock id is Linux's
+    // thread CPU clock.
+    let rc = unsafe { clock_gettime(THREAD_CPU, &mut t) };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok((t.sec, t.nsec))
+}
+
+/// CPU time of the calling thread in seconds (Linux `CLOCK_THREAD_CPUTIME_ID`): the time it
+/// ran, which being descheduled on a shared machine does not inflate. Differences of two calls
+/// on the same thread time the work between them. An error if the clock fails.
+pub fn thread_cpu_seconds() -> std::io::Result<f64> {
+    thread_cpu_timespec().map(|(s, ns)| s as f64 + 1e-9 * ns as f64)
+}
+
+/// [`thread_cpu_seconds`] in nanoseconds.
+pub fn thread_cpu_ns() -> std::io::Result<f64> {
+    // Whole seconds scaled, not `thread_cpu_seconds() * 1e9`: exact nanoseconds below 2^53.
+    thread_cpu_timespec().map(|(s, ns)| s as f64 * 1e9 + ns as f64)
+}
+
 /// Facts about the run for `meta.json`.
 pub fn run_facts(wall_seconds: f64) -> serde_json::Value {
     serde_json::json!({

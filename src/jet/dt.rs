@@ -62,7 +62,7 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 use super::run::{self, JetAdaptive, JetPath, JetScheme, RunConfig, Stop};
 use super::scene::Scene;
 use crate::error::{Error, Result};
-use crate::report::{CsvOut, num};
+use crate::report::{self, CsvOut, num};
 use crate::study::Progress;
 
 /// Serialise a scheme by its full spelling ([`JetScheme`]'s `Display`).
@@ -326,23 +326,10 @@ pub fn prepare_scene(scene: &Scene, file: &str) -> Result<Scene> {
     Ok(s)
 }
 
-/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`), in seconds.
+/// CPU time of the calling thread in seconds; NaN if the clock fails (only the timing
+/// columns then lack a value).
 fn thread_cpu() -> f64 {
-    #[repr(C)]
-    struct Timespec {
-        sec: i64,
-        nsec: i64,
-    }
-    unsafe extern "C" {
-        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-    }
-    let mut t = Timespec { sec: 0, nsec: 0 };
-    // SAFETY: `t` is a valid, writable timespec; 3 is Linux's thread CPU clock.
-    let rc = unsafe { clock_gettime(3, &mut t) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    t.sec as f64 + 1e-9 * t.nsec as f64
+    report::thread_cpu_seconds().unwrap_or(f64::NAN)
 }
 
 /// One job: a (scheme, stepping) on trajectory `path` of `seed`.
