@@ -722,6 +722,94 @@ fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A cell of a row of `dt_levels.csv` or `dt_adaptive.csv`: one (point, observable) pair.
+#[derive(Debug, Clone, Copy)]
+enum PointCol {
+    /// The step `h` (fixed) or the tolerance (adaptive).
+    Step,
+    /// Mean steps per path, rounded to a whole number.
+    StepsWhole,
+    Steps,
+    Rejected,
+    HMean,
+    Error,
+    Se,
+    CiLow,
+    CiHigh,
+    AbsError,
+    Tol,
+    Meets,
+    Observable,
+    Unit,
+    Scheme,
+    Stage,
+    Failed,
+    DriftEvals,
+    /// Every observable of the point meets its tolerance.
+    PointMeets,
+    SecondsMedian,
+    Paths,
+}
+
+/// `dt_levels.csv`: the fixed-step ladder, then the fixed-step verification.
+const LEVEL_COLS: &[(&str, PointCol)] = {
+    use PointCol::*;
+    &[
+        ("stage", Stage), ("steps", StepsWhole), ("h", Step), ("error", Error), ("se", Se), ("ci_high", CiHigh), ("meets", Meets), ("diverged", Failed),
+        ("drift_evals", DriftEvals), ("target", Observable), ("scheme", Scheme), ("ci_low", CiLow), ("tol", Tol), ("abs_error", AbsError), ("unit", Unit),
+        ("level_meets", PointMeets), ("seconds_median", SecondsMedian), ("paths", Paths),
+    ]
+};
+
+/// `dt_adaptive.csv`: the tolerance probes, then the adaptive verification. (Its `tol` is the
+/// controller's tolerance, `target` the observable's.)
+const ADAPTIVE_COLS: &[(&str, PointCol)] = {
+    use PointCol::*;
+    &[
+        ("tol", Step), ("error", Error), ("se", Se), ("ci_high", CiHigh), ("meets", Meets), ("failed", Failed), ("drift_evals", DriftEvals), ("accepted", Steps),
+        ("rejected", Rejected), ("h_mean", HMean), ("observable", Observable), ("scheme", Scheme), ("stage", Stage), ("ci_low", CiLow), ("target", Tol),
+        ("abs_error", AbsError), ("unit", Unit), ("probe_meets", PointMeets), ("seconds_median", SecondsMedian), ("paths", Paths),
+    ]
+};
+
+fn point_cell(col: PointCol, p: &JetPoint, s: &jdt::ErrorStat) -> String {
+    match col {
+        PointCol::Step => num(step_value(p)),
+        PointCol::StepsWhole => format!("{:.0}", p.steps),
+        PointCol::Steps => num(p.steps),
+        PointCol::Rejected => num(p.rejected),
+        PointCol::HMean => num(p.h_mean),
+        PointCol::Error => num(s.error),
+        PointCol::Se => num(s.se),
+        PointCol::CiLow => num(s.ci_low),
+        PointCol::CiHigh => num(s.ci_high),
+        PointCol::AbsError => num(s.abs_error),
+        PointCol::Tol => num(s.tol),
+        PointCol::Meets => s.meets.to_string(),
+        PointCol::Observable => s.observable.name().into(),
+        PointCol::Unit => s.observable.unit().into(),
+        PointCol::Scheme => p.scheme.clone(),
+        PointCol::Stage => p.stage.to_string(),
+        PointCol::Failed => p.failed.to_string(),
+        PointCol::DriftEvals => num(p.drift_evals),
+        PointCol::PointMeets => p.meets.to_string(),
+        PointCol::SecondsMedian => num(p.seconds_median),
+        PointCol::Paths => p.paths.to_string(),
+    }
+}
+
+/// Writes `path`: header and cells from `cols`, one row per (point, observable) of `points`.
+fn point_rows<'a>(path: &Path, cols: &[(&str, PointCol)], points: impl Iterator<Item = &'a JetPoint>) -> Result<()> {
+    let header: Vec<&str> = cols.iter().map(|&(name, _)| name).collect();
+    let mut f = CsvOut::create(path, &header)?;
+    for p in points {
+        for s in &p.stats {
+            f.row(cols.iter().map(|&(_, c)| point_cell(c, p, s)))?;
+        }
+    }
+    f.flush()
+}
+
 fn write_scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
     let header: Vec<&str> = DT_HEADER.iter().chain(JET_DT_EXTRA).copied().collect();
     let mut c = CsvOut::create(out.join("dt.csv"), &header)?;
@@ -776,72 +864,10 @@ fn write_scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
         ])?;
     }
     c.flush()?;
-    let mut l = CsvOut::create(
-        out.join("dt_levels.csv"),
-        &[
-            "stage", "steps", "h", "error", "se", "ci_high", "meets", "diverged", "drift_evals", "target", "scheme", "ci_low", "tol", "abs_error", "unit",
-            "level_meets", "seconds_median", "paths",
-        ],
-    )?;
-    for p in r.levels.iter().chain(r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Fixed(_)))) {
-        for s in &p.stats {
-            l.row([
-                p.stage.to_string(),
-                format!("{:.0}", p.steps),
-                num(step_value(p)),
-                num(s.error),
-                num(s.se),
-                num(s.ci_high),
-                s.meets.to_string(),
-                p.failed.to_string(),
-                num(p.drift_evals),
-                s.observable.name().into(),
-                p.scheme.clone(),
-                num(s.ci_low),
-                num(s.tol),
-                num(s.abs_error),
-                s.observable.unit().into(),
-                p.meets.to_string(),
-                num(p.seconds_median),
-                p.paths.to_string(),
-            ])?;
-        }
-    }
-    l.flush()?;
-    let mut ad = CsvOut::create(
-        out.join("dt_adaptive.csv"),
-        &[
-            "tol", "error", "se", "ci_high", "meets", "failed", "drift_evals", "accepted", "rejected", "h_mean", "observable", "scheme", "stage", "ci_low",
-            "target", "abs_error", "unit", "probe_meets", "seconds_median", "paths",
-        ],
-    )?;
-    for p in r.probes.iter().chain(r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Adaptive(_)))) {
-        for s in &p.stats {
-            ad.row([
-                num(step_value(p)),
-                num(s.error),
-                num(s.se),
-                num(s.ci_high),
-                s.meets.to_string(),
-                p.failed.to_string(),
-                num(p.drift_evals),
-                num(p.steps),
-                num(p.rejected),
-                num(p.h_mean),
-                s.observable.name().into(),
-                p.scheme.clone(),
-                p.stage.to_string(),
-                num(s.ci_low),
-                num(s.tol),
-                num(s.abs_error),
-                s.observable.unit().into(),
-                p.meets.to_string(),
-                num(p.seconds_median),
-                p.paths.to_string(),
-            ])?;
-        }
-    }
-    ad.flush()?;
+    let fixed = r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Fixed(_)));
+    point_rows(&out.join("dt_levels.csv"), LEVEL_COLS, r.levels.iter().chain(fixed))?;
+    let adaptive = r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Adaptive(_)));
+    point_rows(&out.join("dt_adaptive.csv"), ADAPTIVE_COLS, r.probes.iter().chain(adaptive))?;
     // Error against h, one curve per observable, the chosen step marked.
     let mut series = Vec::new();
     let hs: Vec<f64> = r.levels.iter().map(step_value).collect();
