@@ -13,6 +13,8 @@ use jetsde::sde::Sde;
 
 mod common;
 use common::allocs;
+mod jet_scenes;
+use jet_scenes::paper_material_scene;
 
 /// SplitMix64 uniforms on [0, 1).
 struct Rng(u64);
@@ -201,27 +203,9 @@ fn bad_arguments_are_errors() {
     assert!(bh.forces(&x, &x, &x, &x, &mut f.clone(), &mut f.clone(), &mut f).is_err());
 }
 
+/// The paper's material with Coulomb (`coulomb`: the keys of its table) and viscoelasticity.
 fn scene_text(conventions: &str, coulomb: &str) -> String {
-    format!(
-        r#"version = 1
-name = "ff"
-conventions = "{conventions}"
-[jet]
-nozzle_radius_m = 5.0e-5
-segment_length_m = 2.0e-4
-density_kg_m3 = 839.253525
-charge_density_c_m3 = 14.67682018871869
-viscosity_pa_s = 2.0
-elastic_modulus_pa = 5000.0
-surface_tension_n_m = 0.021133
-nozzle_velocity_m_s = 2.8e-3
-[setup]
-collector_distance_m = 0.16
-[forces.coulomb]
-{coulomb}
-[forces.viscoelastic]
-"#
-    )
+    paper_material_scene("ff", conventions, 2.8e-3, &format!("[forces.coulomb]\n{coulomb}\n[forces.viscoelastic]"))
 }
 
 #[test]

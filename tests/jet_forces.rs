@@ -25,6 +25,8 @@ type V3 = Vector3<f64>;
 
 mod common;
 use common::allocs;
+mod jet_scenes;
+use jet_scenes::paper_material_scene;
 
 // ---------------------------------------------------------------------------------------------
 // Scenes and states
@@ -32,31 +34,7 @@ use common::allocs;
 
 /// The paper's material (SI) with only the tables in `extra`, events off.
 fn scene(conventions: &str, extra: &str) -> Scene {
-    let text = format!(
-        r#"version = 1
-name = "forces"
-conventions = "{conventions}"
-
-[jet]
-nozzle_radius_m = 5.0e-5
-segment_length_m = 2.0e-4
-density_kg_m3 = 839.253525
-charge_density_c_m3 = 14.67682018871869
-viscosity_pa_s = 2.0
-elastic_modulus_pa = 5000.0
-surface_tension_n_m = 0.021133
-nozzle_velocity_m_s = 0.0
-
-[setup]
-collector_distance_m = 0.16
-
-{extra}
-
-[events]
-insertion = false
-collector = false
-"#
-    );
+    let text = paper_material_scene("forces", conventions, 0.0, &format!("{extra}\n\n[events]\ninsertion = false\ncollector = false"));
     Scene::parse(&text, "test.toml").unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
