@@ -7,7 +7,7 @@ use std::path::Path;
 
 use jetsde::jet::legacy::LegacyJetspin;
 use jetsde::jet::model::JetModel;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, JetPath, JetScheme, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::Scheme;
 use jetsde::sde::{Diffusion, Sde};
@@ -113,20 +113,33 @@ fn displacement_rule_adds_list_steps() {
 
 fn first_hit(text: &str, dt: f64, trajectory: u64) -> run::FirstHit {
     let sc = parse(text).unwrap();
-    let c = RunConfig { scheme: JetScheme::Legacy, dt, stop: Stop::FirstHit { max_time: 1.0 }, seed: 5, trajectory, print_every: 1.0, ..RunConfig::default() };
+    // One exact Brownian tree (cell 1e-8 s) for every Δt, so runs at h and 2h of a trajectory
+    // see the same path and their difference is the step's error, not another path's.
+    let c = RunConfig {
+        scheme: JetScheme::Legacy,
+        dt,
+        stop: Stop::FirstHit { max_time: 1.0 },
+        seed: 5,
+        trajectory,
+        print_every: 1.0,
+        path: JetPath::Tree { cell: 1e-8 },
+        ..RunConfig::default()
+    };
     run::run(&sc, &c, None, &|_| {}).unwrap().first_hit.expect("reaches the collector")
 }
 
 #[test]
 fn first_hit_error_is_below_the_time_step_error() {
-    // Case II on a 2-cm collector (t_first ≈ 1.4 ms, ~20 beads), r_p = 2 mm, a list every 100
-    // steps, on the same Brownian path as the exact runs (the grid path is keyed by bead ids).
-    // The approximation is only worth having if its error is far below the error of the time
-    // step it runs at; measured (seed 5, paths 0 and 1) it is 0.01–2.4 % of |q(h) − q(2h)| for
-    // t_first, λ and v_jet, so a tenth is a bound with a margin that still fails if the
-    // extrapolation were off by one step (an O(h) error, comparable with the step's own).
+    // Case II on a 2-cm collector (t_first ≈ 1.4 ms, ~20 beads), r_p = 5 mm, a list every 100
+    // steps, on the same Brownian path as the exact runs. The approximation is only worth
+    // having if its error is far below the error of the time step it runs at. Measured (seed
+    // 5, paths 0 and 1), as a fraction of |q(2h) − q(h)|: t_first 0.2–0.3 %, λ 0.06–0.4 %,
+    // v_jet 0.35–0.42 %. A tenth is the bound: it holds with a margin of 20 and fails for
+    // settings that are not worth having — r_p = 2 mm at 100 steps gives 1.3–16 % (path 0), r_p = 0
+    // (every pair extrapolated) 37–540 %, as much as the step's own error. (A list every 20
+    // steps with r_p = 2 mm: below 0.05 %.)
     let exact = scene_with("", Some(0.02));
-    let mts = scene_with("multiple_step = { every = 100, primary_cutoff_m = 0.002 }", Some(0.02));
+    let mts = scene_with("multiple_step = { every = 100, primary_cutoff_m = 0.005 }", Some(0.02));
     for p in 0..2 {
         let e1 = first_hit(&exact, 1e-8, p);
         let e2 = first_hit(&exact, 2e-8, p);

@@ -17,6 +17,10 @@ const GRID_TAG: u64 = 0x4752_4944; // "GRID"
 pub struct GridPath {
     origin: f64,
     cell: f64,
+    /// `√cell` and `√(cell/12)`, the two scales of a cell's pair, kept so the per-component
+    /// query does no square root (the same values as computed per call).
+    sqrt_cell: f64,
+    sqrt_cell12: f64,
     keys: Vec<u64>,
     traj_key: u64,
 }
@@ -31,6 +35,8 @@ impl GridPath {
         let mut p = GridPath {
             origin,
             cell,
+            sqrt_cell: cell.sqrt(),
+            sqrt_cell12: (cell / 12.0).sqrt(),
             keys: Vec::new(),
             traj_key,
         };
@@ -48,7 +54,7 @@ impl GridPath {
         let mut rng = KeyedRng::new(combine(self.keys[comp], n));
         let u1 = rng.normal();
         let u2 = rng.normal();
-        (self.cell.sqrt() * u1, (self.cell / 12.0).sqrt() * u2)
+        (self.sqrt_cell * u1, self.sqrt_cell12 * u2)
     }
 }
 

@@ -206,6 +206,9 @@ pub struct Pending {
 #[derive(Debug, Default)]
 struct Scratch {
     len: Vec<f64>,
+    /// `ln l` per segment when the drag is present (its power law reads it once per velocity
+    /// state; `a±` share one geometry pass, so it is computed once for both).
+    lnlen: Vec<f64>,
     tan: Vec<V3>,
     ldot: Vec<f64>,
     area: Vec<f64>,
@@ -452,7 +455,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.lnlen, &mut s.ldot, &mut s.area, &mut s.sarea] {
             grow(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -677,7 +680,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.lnlen, &mut s.ldot, &mut s.area, &mut s.sarea] {
             resize(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -692,6 +695,7 @@ impl JetModel {
         // that reads it; a scene with none of them (e.g. gravity and field only, or the
         // inverse-square Coulomb sum, which needs no radii) skips it.
         let geometry = self.needs_geometry();
+        let drag = self.terms.drag;
         for k in (1..=n).filter(|_| geometry) {
             let rp = if k == 1 { r0 } else { Self::r(x, k - 1) };
             let e = Self::r(x, k) - rp;
@@ -699,6 +703,9 @@ impl JetModel {
             // One division per segment (nalgebra's `e / l` divides each component).
             let il = 1.0 / l;
             s.len[k] = l;
+            if drag {
+                s.lnlen[k] = l.ln();
+            }
             s.tan[k] = e * il;
             let area = self.beads.volume[k - 1] * il;
             s.area[k] = area;
@@ -869,7 +876,7 @@ impl JetModel {
                     // l^0.905 |u|^p = exp(0.905 ln l + p ln|u|): two logarithms and one
                     // exponential instead of two `powf`. u = 0 gives ln 0 = −∞ and exp(−∞) = 0,
                     // as powf(0, p) does; l > 0 for a live segment.
-                    let (ll, lu) = (s.len[k].ln(), u.abs().ln());
+                    let (ll, lu) = (s.lnlen[k], u.abs().ln());
                     let mag = match self.conventions.drag {
                         DragLaw::EvenLegacy => d.drag_coefficient * (0.905 * ll + 1.19 * lu).exp(),
                         DragLaw::Odd => d.drag_coefficient * (0.905 * ll + 0.19 * lu).exp() * u,
