@@ -33,7 +33,7 @@ fn main() {
 }
 
 fn measure() {
-    for (m, x0, t) in jet::states() {
+    for (mut m, x0, t) in jet::states() {
         let n = m.n();
         let (dw, dz) = jet::increments(m.diffusion().noise_dim());
         let mut x = x0.clone();
@@ -43,6 +43,16 @@ fn measure() {
         // The plain three-evaluation legacy step (a± by two independent drifts), next to the
         // shared one: the gain of sharing the supporting values' position-only work.
         schemes.insert(1, ("legacy-jetspin-plain".into(), Box::new(jetsde::jet::legacy::LegacyJetspin::plain(&m))));
+        // With Coulomb multiple time stepping (src/jet/mts.rs): a list every 100 steps, inner
+        // pairs within 1 cm (JETSPIN's examples 5 and 6) or 2 mm. Every call restarts from the
+        // same state and time, so each list step finds no earlier list at an earlier time and
+        // also sums the supporting values exactly: two exact sums per 100 steps where a run
+        // has one, which makes these figures a slight overestimate of a run's.
+        for (label, rp) in [("legacy-jetspin+mts100/1cm", 0.01), ("legacy-jetspin+mts100/2mm", 0.002)] {
+            m.multiple_step = Some(jetsde::jet::mts::MultipleStep { every: 100, primary_cutoff_m: rp, max_displacement_m: None });
+            schemes.insert(2, (label.into(), Box::new(jetsde::jet::legacy::LegacyJetspin::new(&m))));
+            m.multiple_step = None;
+        }
         names.extend(schemes.iter().map(|(s, _)| s.clone()));
         // One call of variant v (0: the drift, then the schemes).
         let mut call = |v: usize| {

@@ -157,8 +157,9 @@
 //! left both cores idle): 1.2× at n = 100, 1.3× at 150, 1.7× at 200, 1.8× at 300, 1.9× from 500
 //! (full rows in the same windows: 1.3×, 1.45×, 1.7×, 1.9×, 1.9×). Its fork/join (≈ 6–10 µs)
 //! weighs more against its smaller work, but in absolute time it stays ahead (n = 150: 30 µs
-//! against 35 µs for full rows on two threads, 39 µs serial). Hence `SYM_SPLIT_MIN` = 150, the
-//! jet's threshold for `forces_par` too. Four blocks instead of two measured the same. While
+//! against 35 µs for full rows on two threads, 39 µs serial). A later measurement on free cores
+//! gave 1.5× at 100 (see [`SYM_SPLIT_MIN`]): hence `SYM_SPLIT_MIN` = 100, the jet's threshold
+//! for `forces_par` too. Four blocks instead of two measured the same. While
 //! another tenant keeps a core busy the second thread only adds its wake-up: median 0.8× at
 //! n = 150, 1.0× from n ≈ 500.
 //!
@@ -204,9 +205,12 @@ const SYM_BLOCKS: usize = 2;
 /// against two blocks on a 2-thread pool, wall time, 41 interleaved samples), twice, while two
 /// other sessions kept both cores busy: min/min 0.96 at n = 40, 0.98 at 60–80, 0.99 at
 /// 100–300, 1.00 at 500 — the second thread never ran alongside, so these runs show only the
-/// split's cost (≤ 1 % from n = 100) and no gain. Without a free-core measurement of this
-/// code below 150 the threshold stays.
-pub const SYM_SPLIT_MIN: usize = 150;
+/// split's cost (≤ 1 % from n = 100) and no gain. Then, the same bench at 12:16 UTC with both
+/// cores free (load 0.2): 0.92× at n = 40, 1.18× at 60, 1.38× at 80, **1.50× at 100**, 1.57×
+/// at 120, 1.65× at 148, 1.71× at 200, 1.85× at 300. Hence 100: the split pays half again on
+/// free cores and costs ≤ 1 % on busy ones (below 80 the gain is small and the busy-core cost
+/// reaches 2–4 %).
+pub const SYM_SPLIT_MIN: usize = 100;
 
 /// Buffer values per bead: three components for each block after the first.
 const SYM_BUF_PER_BEAD: usize = 3 * (SYM_BLOCKS - 1);
