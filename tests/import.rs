@@ -206,6 +206,26 @@ fn multiple_step_and_refinement_are_refused_unless_dropped() {
 }
 
 #[test]
+fn multiple_step_with_platen_becomes_the_scene_table() {
+    // input-4 (integrator 4, Platen) with JETSPIN's multiple-time-stepping lines of input-6:
+    // converted to `[forces.coulomb] multiple_step`, lengths cm → m, which legacy-jetspin runs.
+    // (The shipped inputs have CRLF line ends; the added lines have LF, which JETSPIN reads too.)
+    let text = input_text(4).replacen(" timestep 1.d-8", " timestep 1.d-8\n multiple step yes\n multiple step every 100\n maximum displ 1.d-1\n primary cutoff 1.d0\n", 1);
+    assert_ne!(text, input_text(4), "input-4 no longer has its timestep line as expected");
+    let imp = import_str(&text, "mts.dat", &opts()).unwrap();
+    let ms = imp.scene.spec.forces.coulomb.as_ref().unwrap().multiple_step.expect("multiple_step table");
+    assert_eq!((ms.every, ms.primary_cutoff_m, ms.max_displacement_m), (100, 0.01, Some(0.001)));
+    assert!(imp.text.contains("-> [forces.coulomb] multiple_step") && !imp.text.contains("multiple step every 100 (inert"), "{}", imp.text);
+    // JETSPIN's own limit on the list interval, and a missing cutoff, name their line.
+    let bad = text.replace("multiple step every 100", "multiple step every 2");
+    let e = import_str(&bad, "mts.dat", &opts()).unwrap_err().to_string();
+    assert!(e.contains("mts.dat") && e.contains("multiple step every") && e.contains("more than 2"), "{e}");
+    let bad = text.replace(" primary cutoff 1.d0\n", "\n");
+    let e = import_str(&bad, "mts.dat", &opts()).unwrap_err().to_string();
+    assert!(e.contains("primary cutoff"), "{e}");
+}
+
+#[test]
 fn unknown_keyword_names_file_line_and_keyword() {
     let (text, line) = input3_with("airdrg yes");
     let e = import_err(&text);

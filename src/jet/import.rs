@@ -28,9 +28,13 @@
 //!   and job control (`job time`, `close time`); parameters of features that are off
 //!   (`primary cutoff` without `multiple step yes`, …); `cutoff` outside the 1-D model, which
 //!   JETSPIN ignores there. Each is listed in the scene's header.
+//! - **Multiple time stepping** (`multiple step yes`, `multiple step every`, `primary cutoff`,
+//!   `maximum displacement`; model.md §4.10) with `integrator 4` becomes `[forces.coulomb]
+//!   multiple_step` (lengths cm → m), which `legacy-jetspin` runs (src/jet/mts.rs). With any
+//!   other integrator it is dropped-or-refused as below: jetsde has it only in that scheme.
 //! - **Dropped only with `drop_unsupported`**: numerical approximations jetsde does not have:
-//!   `multiple step yes` (model.md §4.10; jetsde always evaluates the exact direct sum that it
-//!   approximates), `dynamic refinement yes` (§4.11; jetsde's beads are equal and never
+//!   `multiple step yes` with an integrator other than 4 (jetsde then evaluates the exact direct
+//!   sum that it approximates), `dynamic refinement yes` (§4.11; jetsde's beads are equal and never
 //!   resampled), and a 1-D Coulomb `cutoff` below the collector distance. Without the option
 //!   they are refused by name.
 //! - **Refused**, always: physics jetsde does not model (Herschel–Bulkley `hbfluid yes`, a
@@ -269,6 +273,10 @@ struct Input {
     hbfluid: Option<At<bool>>,
     dragvel: Option<At<bool>>,
     multiple_step: Option<At<bool>>,
+    /// `multiple step every`, `primary cutoff`, `maximum displacement`.
+    ms_every: Option<At<i64>>,
+    ms_cutoff: Option<At<Num>>,
+    ms_displacement: Option<At<Num>>,
     refinement: Option<At<bool>>,
     /// Parameters of optional features, inert unless the feature is on: (feature, line, text).
     params: Vec<(&'static str, usize, String)>,
@@ -445,16 +453,16 @@ impl Input {
             ["dragvel", "yes", "type", ..] => return Err(self.refuse(l, "dragvel yes type", DEV)),
             ["dragvel", v @ ..] => self.dragvel = Some(self.yes_no(l, "dragvel", v)?),
             ["multiple", "step", "every", v @ ..] => {
-                self.int(l, "multiple step every", v)?;
+                self.ms_every = Some(self.int(l, "multiple step every", v)?);
                 self.param("multiple time stepping (`multiple step yes`)", l);
             }
             ["multiple", "step", v @ ..] => self.multiple_step = Some(self.yes_no(l, "multiple step", v)?),
             ["primary", "cutoff", v @ ..] => {
-                self.real(l, "primary cutoff", v)?;
+                self.ms_cutoff = Some(self.real(l, "primary cutoff", v)?);
                 self.param("multiple time stepping (`multiple step yes`)", l);
             }
             ["maximum", "displacement", v @ ..] => {
-                self.real(l, "maximum displacement", v)?;
+                self.ms_displacement = Some(self.real(l, "maximum displacement", v)?);
                 self.param("multiple time stepping (`multiple step yes`)", l);
             }
             ["dynamic", "refinement", "capacity", v @ ..] => {
@@ -681,13 +689,32 @@ impl<'a> Converter<'a> {
             }
         }
         if let Some(m) = inp.multiple_step.as_ref().filter(|m| m.v) {
-            self.dropped.push(Droppable {
-                line: m.line,
-                text: m.text.clone(),
-                why: "multiple time stepping of the Coulomb sum (model.md §4.10); jetsde evaluates the exact direct sum every stage, \
-                      which the multiple time stepping approximates"
-                    .into(),
-            });
+            let integ = inp.integrator.as_ref().map_or(0, |i| i.v);
+            if integ == 4 {
+                // Converted to `[forces.coulomb] multiple_step` (legacy-jetspin's, src/jet/mts.rs).
+                let every = self.required(&inp.ms_every, "multiple step every")?;
+                if every.v <= 2 {
+                    return Err(self.err(Some(every.line), format!("`multiple step every`: value {}: JETSPIN needs more than 2 steps between lists", every.v)));
+                }
+                let rp = self.required(&inp.ms_cutoff, "primary cutoff")?;
+                if !(rp.v.value() >= 0.0) {
+                    return Err(self.err(Some(rp.line), format!("`primary cutoff`: value {}: must be a length ≥ 0 [cm]", rp.v.value())));
+                }
+                if let Some(d) = inp.ms_displacement.as_ref().filter(|d| !(d.v.value() > 0.0)) {
+                    return Err(self.err(Some(d.line), format!("`maximum displacement`: value {}: must be a length > 0 [cm]", d.v.value())));
+                }
+                self.decisions.push(format!("{}: Coulomb multiple time stepping -> [forces.coulomb] multiple_step (legacy-jetspin)", src(m)));
+            } else {
+                self.dropped.push(Droppable {
+                    line: m.line,
+                    text: m.text.clone(),
+                    why: format!(
+                        "multiple time stepping of the Coulomb sum (model.md §4.10) with integrator {integ}; jetsde has it only in legacy-jetspin \
+                         (JETSPIN's integrator 4, `[forces.coulomb] multiple_step`), whose step evaluates the drift in time order, \
+                         and otherwise evaluates the exact direct sum that it approximates"
+                    ),
+                });
+            }
         }
         if let Some(r) = inp.refinement.as_ref().filter(|r| r.v) {
             self.dropped.push(Droppable {
@@ -871,6 +898,10 @@ impl<'a> Converter<'a> {
                 name if name.starts_with("dynamic") => on(&inp.refinement),
                 _ => false,
             };
+            let converted = feature.starts_with("multiple") && inp.integrator.as_ref().is_some_and(|i| i.v == 4);
+            if active && converted {
+                continue; // in [forces.coulomb] multiple_step, with its own comment
+            }
             // An active feature's parameters can only be here if the feature was dropped.
             inert.push(if active {
                 format!("line {line}: {text} (dropped with {feature})")
@@ -987,6 +1018,13 @@ impl<'a> Converter<'a> {
             d.kv("potential_v", f(v), &format!("{} [{unit}]", src(v0)));
         }
         d.table("forces.coulomb");
+        if let Some(m) = inp.multiple_step.as_ref().filter(|m| m.v && inp.integrator.as_ref().is_some_and(|i| i.v == 4)) {
+            // Checked in `check`: every > 2, cutoff ≥ 0, displacement > 0 (all in cm).
+            let every = inp.ms_every.as_ref().map_or(0, |e| e.v);
+            let rp = inp.ms_cutoff.as_ref().map_or(0.0, |c| c.v.pow10(-2));
+            let disp = inp.ms_displacement.as_ref().map(|d| format!(", max_displacement_m = {}", f(d.v.pow10(-2)))).unwrap_or_default();
+            d.kv("multiple_step", format!("{{ every = {every}, primary_cutoff_m = {}{disp} }}", f(rp)), &format!("{} [cutoff and displacement in cm]", src(m)));
+        }
         d.table("forces.viscoelastic");
         let kv = inp.kvfluid.as_ref().filter(|k| k.v);
         d.kv("model", q(if kv.is_some() { "kelvin-voigt" } else { "maxwell" }), &kv.map(src).unwrap_or_default());
