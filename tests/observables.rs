@@ -20,6 +20,7 @@ fn all_outputs() -> OutputsTable {
         deposition: Some(DepositionTable { half_width_m: 0.04, cell_m: 1e-3 }),
         fibre_radius: Some(FibreRadiusTable { max_m: 2e-5, bins: 20 }),
         snapshots: None,
+        impacts: None,
     }
 }
 

@@ -83,7 +83,8 @@ enum Command {
     /// DIR/final.xyz (VMD) and DIR/final.vtk (ParaView polyline). The scene's [outputs] add
     /// the late observables after t_first + after_first_hit_s (stationary.csv, profiles.csv,
     /// density.csv/.vtk, deposition.csv, fibre_radius.csv and SVGs) and
-    /// DIR/snapshots/frame_NNNNNN.{xyz,vtk} every [outputs.snapshots] every_s.
+    /// DIR/snapshots/frame_NNNNNN.{xyz,vtk} every [outputs.snapshots] every_s. With
+    /// [outputs.impacts], DIR/impacts.csv has a row per collector contact and removal.
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
@@ -120,6 +121,8 @@ enum Command {
     /// trajectories,samples: first-hit rows with the SD between trajectories; stationary rows
     /// with the SD of all samples pooled, the paper's "standard deviation of distribution"),
     /// DIR/stationary_trajectories.csv, the merged late-observable files and DIR/meta.json.
+    /// With [outputs.impacts], DIR/impacts/trajectory_NNNN.csv has each trajectory's
+    /// collector contacts and removals, a row per event as it happens.
     Ensemble {
         /// Scene file (TOML).
         scene: PathBuf,

@@ -2,7 +2,7 @@
 //! stationary means of Θ, λ, Λ, the radius and curvature of the jet along its normalised
 //! arclength `s`, the bead density field in the paper's 16×8×8 cm box with 1 mm cells, the
 //! deposition map on the collector over (y, z), and the histogram of the deposited-fibre
-//! radius; plus snapshot series.
+//! radius; plus snapshot series and the log of every collector contact and removal.
 //!
 //! An observable exists only when its table is present in the scene's `[outputs]`:
 //!
@@ -20,7 +20,29 @@
 //! [outputs.fibre_radius]     # histogram of the radius of removed (deposited) beads
 //! [outputs.snapshots]        # XYZ + VTK frames during the run
 //! every_s = 1.0e-3
+//! [outputs.impacts]          # every collector contact and removal, a row each (impacts.csv)
 //! ```
+//!
+//! **Impacts** (`[outputs.impacts]`, no keys; absent ⇒ nothing is recorded). Unlike the late
+//! observables it is not windowed: from t = 0 to the end of the run (a first-hit run included,
+//! whose last row is the leading bead's contact) every event is one row of `impacts.csv`
+//! ([`IMPACTS_HEADER`]), written and flushed the step it happens (`jetsde run`: `OUT/impacts.csv`;
+//! `jetsde ensemble`: `OUT/impacts/trajectory_NNNN.csv`, one file per trajectory):
+//! * `event = contact`: a free bead reached x = h and froze (model.md §4.7). `t` is the contact
+//!   time located inside the step (the same as `t_first` for the leading bead's contact);
+//!   `speed`, `v_x`, `v_y`, `v_z` its velocity at the end of the step, which it keeps while
+//!   frozen (JETSPIN's impact velocity, model.md §4.5); `y`, `z` the contact point. `tip = 1`
+//!   when the bead was the leading one (JETSPIN's first bead i0) as the step began: the first
+//!   such row is the first hit (`result.json`, `first_hit.csv`), other contacts have `tip = 0`.
+//! * `event = removal`: the leading bead was removed because it and the bead behind it are
+//!   both frozen (model.md §4.7); `t` is the end of that step, `speed` and `v_*` the velocity
+//!   it carried (the `vc` of JETSPIN's print, model.md §4.12, is the mean `speed` of the
+//!   removals of a print interval), `y`, `z` its position, `radius` its deposited-fibre radius
+//!   `a0 √(l_step/l)` (JETSPIN's `rc`). Removal rows have `tip = 1` (the removed bead is
+//!   always the leading one); contact rows have `radius` empty.
+//!
+//! `bead_id` is the bead's permanent id (0 the initial bead, then in order of creation), so a
+//! removal row names the contact row of the same bead.
 //!
 //! **The stationary window.** The paper discards "the early dynamics" before averaging but
 //! does not say where it ends. JETSPIN's input-3 log is stationary from 0.02 s on with
@@ -86,6 +108,8 @@ pub struct OutputsTable {
     pub fibre_radius: Option<FibreRadiusTable>,
     /// Snapshot series.
     pub snapshots: Option<SnapshotsTable>,
+    /// Log of every collector contact and removal (`impacts.csv`).
+    pub impacts: Option<ImpactsTable>,
 }
 
 impl Default for OutputsTable {
@@ -99,6 +123,7 @@ impl Default for OutputsTable {
             deposition: None,
             fibre_radius: None,
             snapshots: None,
+            impacts: None,
         }
     }
 }
@@ -181,6 +206,62 @@ pub struct FibreRadiusTable {
 pub struct SnapshotsTable {
     /// Interval between frames (s).
     pub every_s: f64,
+}
+
+/// `[outputs.impacts]` (no keys).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpactsTable {}
+
+/// Columns of `impacts.csv` (see the module docs).
+pub const IMPACTS_HEADER: &[&str] = &["event", "t", "bead_id", "tip", "speed", "v_x", "v_y", "v_z", "y", "z", "radius"];
+
+/// Writer of `impacts.csv`: a row per collector contact or removal, flushed at every event.
+#[derive(Debug)]
+pub struct Impacts {
+    out: CsvOut,
+}
+
+impl Impacts {
+    /// Create (truncate) the file at `path` and write the header.
+    pub fn create(path: &Path) -> Result<Self> {
+        Ok(Impacts { out: CsvOut::create(path, IMPACTS_HEADER)? })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn row(&mut self, event: &str, t: f64, id: u64, tip: bool, v: [f64; 3], y: f64, z: f64, radius: Option<f64>) -> Result<()> {
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        self.out.row([
+            event.to_string(),
+            num(t),
+            id.to_string(),
+            (tip as u8).to_string(),
+            num(speed),
+            num(v[0]),
+            num(v[1]),
+            num(v[2]),
+            num(y),
+            num(z),
+            radius.map(num).unwrap_or_default(),
+        ])
+    }
+
+    /// Bead `id` froze at the collector at time `t` (located contact) with velocity `v` at
+    /// (y, z); `tip`: it was the leading bead.
+    pub fn contact(&mut self, t: f64, id: u64, tip: bool, v: [f64; 3], y: f64, z: f64) -> Result<()> {
+        self.row("contact", t, id, tip, v, y, z, None)
+    }
+
+    /// Bead `id` (the leading one) was removed at `t` carrying velocity `v`, at (y, z), with
+    /// deposited-fibre radius `radius`.
+    pub fn removal(&mut self, t: f64, id: u64, v: [f64; 3], y: f64, z: f64, radius: f64) -> Result<()> {
+        self.row("removal", t, id, true, v, y, z, Some(radius))
+    }
+
+    /// Flush the rows written so far.
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush()
+    }
 }
 
 /// Largest field the density/deposition grids may allocate (cells): 8·10⁷ cells of u32 is

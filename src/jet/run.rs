@@ -15,7 +15,7 @@ use std::path::Path;
 use super::imex::{ImexSolver, ImexTheta};
 use super::legacy::LegacyJetspin;
 use super::model::JetModel;
-use super::observables::{Late, Observations, Stationary};
+use super::observables::{Impacts, Late, Observations, Stationary};
 use super::params::LaunchVelocity;
 use super::scene::{Scene, Until};
 use crate::brownian::{BridgedTree, BrownianPath, GridPath, TreeSpec, rng::trajectory_key};
@@ -267,6 +267,10 @@ pub struct RunConfig {
     /// Where the time series ([`SERIES_HEADER`], a row every `print_every`) is written;
     /// `None`: `OUT/timeseries.csv` when the run has an output directory, else nowhere.
     pub series_file: Option<std::path::PathBuf>,
+    /// Where the collector contacts and removals ([`super::observables::IMPACTS_HEADER`], a
+    /// row per event) are written; `None`: `OUT/impacts.csv` when the scene has
+    /// `[outputs.impacts]` and the run has an output directory, else nowhere.
+    pub impacts_file: Option<std::path::PathBuf>,
 }
 
 /// Adaptive stepping of a jet run (methods.md §2): PI control (§2.3) of the weighted RMS
@@ -413,6 +417,7 @@ impl Default for RunConfig {
             path: JetPath::Grid,
             adaptive: None,
             series_file: None,
+            impacts_file: None,
         }
     }
 }
@@ -446,6 +451,7 @@ impl RunConfig {
             path: JetPath::Grid,
             adaptive: None,
             series_file: None,
+            impacts_file: None,
         })
     }
 }
@@ -600,6 +606,8 @@ struct EventLog {
     lead: Option<u64>,
     inserted: Option<f64>,
     removed: Option<(f64, f64)>,
+    /// The removed bead: permanent id, position, velocity.
+    removed_bead: Option<(u64, [f64; 3], [f64; 3])>,
 }
 
 /// An event located at the end `t1` of a cut step ([`locate_event`]): it is applied even if
@@ -735,7 +743,10 @@ fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64,
         // Remove the leading bead once it and its upstream neighbour are frozen.
         let n = model.n();
         if n >= 2 && model.beads.frozen[n - 1] && model.beads.frozen[n - 2] {
-            let v = JetModel::v(x, n, n).norm();
+            let vv = JetModel::v(x, n, n);
+            let v = vv.norm();
+            let rr = JetModel::r(x, n);
+            log.removed_bead = Some((model.beads.id[n - 1], [rr.x, rr.y, rr.z], [vv.x, vv.y, vv.z]));
             let dist = (JetModel::r(x, n) - JetModel::r(x, n - 1)).norm();
             let radius = model.material.nozzle_radius * (l / dist).sqrt();
             let mut y = Vec::with_capacity(7 * (n - 1));
@@ -881,6 +892,11 @@ fn run_inner(
         (Some(f), _) => Some(CsvOut::create(f, SERIES_HEADER)?),
         (None, Some(dir)) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
         (None, None) => None,
+    };
+    let mut impacts = match (&cfg.impacts_file, out) {
+        (Some(f), _) => Some(Impacts::create(f)?),
+        (None, Some(dir)) if outputs.impacts.is_some() => Some(Impacts::create(&dir.join("impacts.csv"))?),
+        _ => None,
     };
     let end = match cfg.stop {
         Stop::FirstHit { max_time } => max_time,
@@ -1092,6 +1108,17 @@ fn run_inner(
                     on_hit(&f, phase)?;
                 }
             }
+            if let Some(w) = impacts.as_mut() {
+                for &(id, tc, p, v) in &contacts {
+                    w.contact(tc, id, Some(id) == log.lead, v, p[1], p[2])?;
+                }
+                if let (Some((id, p, v)), Some((_, r))) = (log.removed_bead, log.removed) {
+                    w.removal(t, id, v, p[1], p[2], r)?;
+                }
+                if !contacts.is_empty() || log.removed.is_some() {
+                    w.flush()?;
+                }
+            }
             if let Some(l) = late.as_mut() {
                 let tf = first_hit.map(|f| f.t_first);
                 for &(_, tc, p, _) in &contacts {
@@ -1255,7 +1282,9 @@ pub struct EnsembleResult {
 /// trajectory's stationary means to `stationary_trajectories.csv` when it ends; then
 /// `summary.csv` has mean, SD and SE of every first-hit observable (the paper's Table 2) and,
 /// when present, of the stationary ones (Table 3; see [`super::observables`] for how the SD is
-/// defined there).
+/// defined there). A scene with `[outputs.impacts]` gets every trajectory's collector
+/// contacts and removals in `OUT/impacts/trajectory_NNNN.csv` ([`impacts_path`]), a row per
+/// event as it happens.
 pub fn ensemble(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<EnsembleResult> {
     ensemble_with(scene, cfg, trajectories, out, EnsembleOutputs::default(), progress)
 }
@@ -1283,6 +1312,12 @@ pub const MEAN_SERIES_HEADER: &[&str] = &[
 /// The per-trajectory series file of trajectory `i` under an ensemble's output directory.
 pub fn series_path(out: &Path, i: u64) -> std::path::PathBuf {
     out.join("series").join(format!("trajectory_{i:04}.csv"))
+}
+
+/// The per-trajectory impacts file of trajectory `i` under an ensemble's output directory
+/// (written when the scene has `[outputs.impacts]`; [`super::observables`] has its columns).
+pub fn impacts_path(out: &Path, i: u64) -> std::path::PathBuf {
+    out.join("impacts").join(format!("trajectory_{i:04}.csv"))
 }
 
 /// Average the per-trajectory series of `ids` (as [`EnsembleOutputs::series`] wrote them)
@@ -1344,6 +1379,11 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
         let d = out.join("series");
         std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
     }
+    let impacts_on = scene.spec.outputs.as_ref().is_some_and(|o| o.impacts.is_some());
+    if impacts_on {
+        let d = out.join("impacts");
+        std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+    }
     let csv = std::sync::Mutex::new(CsvOut::create(out.join("first_hit.csv"), FIRST_HIT_HEADER)?);
     let late_on = matches!(cfg.stop, Stop::Time(_)) && scene.spec.outputs.as_ref().is_some_and(|o| o.has_late());
     let stat_csv = match late_on && scene.spec.outputs.as_ref().is_some_and(|o| o.stationary.is_some()) {
@@ -1366,6 +1406,9 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
             c.trajectory = i;
             if opts.series {
                 c.series_file = Some(series_path(out, i));
+            }
+            if impacts_on {
+                c.impacts_file = Some(impacts_path(out, i));
             }
             let write_hit = |f: &FirstHit, phase: f64| -> Result<()> {
                 let mut w = csv.lock().unwrap_or_else(|p| p.into_inner());
