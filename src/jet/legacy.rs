@@ -91,6 +91,10 @@ pub struct LegacyJetspin {
     shared: bool,
     /// Coulomb multiple time stepping (the scene's `[forces.coulomb.multiple_step]`).
     mts: Option<MtsState>,
+    /// The model's noise generation and bead count `b` was filled for, and whether any
+    /// entry is nonzero (the diffusion only changes through `rebuild_noise`).
+    b_for: Option<(u64, usize)>,
+    noisy: bool,
 }
 
 impl LegacyJetspin {
@@ -108,6 +112,8 @@ impl LegacyJetspin {
             kv: model.terms.viscoelastic == Some(StressModel::KelvinVoigt),
             shared: true,
             mts: model.multiple_step.filter(|_| model.terms.coulomb).map(|p| MtsState::new(p, model.conventions.coulomb)),
+            b_for: None,
+            noisy: false,
         }
     }
 
@@ -136,13 +142,19 @@ impl Scheme<JetModel> for LegacyJetspin {
         use crate::sde::Diffusion;
         let n = model.n();
         let (rv, sv) = (3 * n, 6 * n);
-        // Per-component noise b on the velocity rows (zero for frozen beads and without noise).
-        self.b.fill(0.0);
-        let noise = model.diffusion();
-        for j in 0..noise.noise_dim() {
-            for (row, val) in noise.column(j) {
-                self.b[row] = val;
+        // Per-component noise b on the velocity rows (zero for frozen beads and without noise),
+        // refilled only when the model's diffusion was rebuilt since.
+        let key = (model.noise_generation(), n);
+        if self.b_for != Some(key) {
+            self.b.fill(0.0);
+            let noise = model.diffusion();
+            for j in 0..noise.noise_dim() {
+                for (row, val) in noise.column(j) {
+                    self.b[row] = val;
+                }
             }
+            self.noisy = self.b.iter().any(|&b| b != 0.0);
+            self.b_for = Some(key);
         }
         match self.mts.as_mut() {
             Some(m) => {
@@ -164,7 +176,7 @@ impl Scheme<JetModel> for LegacyJetspin {
                 self.y[i] = v + self.b[i] * sh;
                 self.ym[i] = v + -self.b[i] * sh;
             }
-            if self.b.iter().any(|&b| b != 0.0) {
+            if self.noisy {
                 model.drift_pair(t + h, &self.y, &self.ym, &mut self.ap, &mut self.am, self.mts.as_mut());
             } else {
                 // Υ₊ = Υ₋ (up to the sign of a zero velocity, which changes no value of the step).

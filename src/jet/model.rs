@@ -269,6 +269,9 @@ pub struct JetModel {
     /// Lift midpoint of the kinetic split's D flow: the half-step state and the lift
     /// acceleration, `2·7N` (a separate lock from `scratch`, which the drift takes).
     split: Mutex<Vec<f64>>,
+    /// Incremented by every [`JetModel::rebuild_noise`], so a scheme that caches the noise
+    /// coefficients can tell they changed.
+    noise_generation: u64,
 }
 
 /// Draw the nozzle phase when the scene does not fix it: `φ = 2π U`, `U` from the keyed
@@ -357,6 +360,7 @@ impl JetModel {
             scratch: Mutex::new(Scratch::default()),
             kv_drift: Mutex::new(Vec::new()),
             split: Mutex::new(Vec::new()),
+            noise_generation: 0,
         };
         let id = model.take_id();
         model.push_bead_front(id);
@@ -422,6 +426,7 @@ impl JetModel {
     /// bead count (and a pending bead), so that the drift itself never allocates.
     pub fn rebuild_noise(&mut self) {
         let n = self.beads.len();
+        self.noise_generation += 1;
         self.size_scratch(n);
         match self.terms.noise {
             None => {
@@ -442,6 +447,11 @@ impl JetModel {
                 };
             }
         }
+    }
+
+    /// A counter that changes whenever the diffusion is rebuilt ([`JetModel::rebuild_noise`]).
+    pub fn noise_generation(&self) -> u64 {
+        self.noise_generation
     }
 
     /// Grow the scratch arrays to `n` beads plus the nozzle and a pending bead (never shrink:
