@@ -1,6 +1,6 @@
 //! Fixed-grid Brownian path.
 
-use super::rng::{KeyedRng, combine};
+use super::rng::{KeyedRng, combine, combine_mixed, mix_field};
 use super::{BrownianPath, chen_append, lattice_coord};
 use crate::error::{Error, Result};
 
@@ -49,9 +49,10 @@ impl GridPath {
         self.cell
     }
 
+    /// Cell `n` of component `comp`; `mn` is `mix_field(n)` (the same for every component).
     #[inline]
-    fn cell_pair(&self, comp: usize, n: u64) -> (f64, f64) {
-        let mut rng = KeyedRng::new(combine(self.keys[comp], n));
+    fn cell_pair(&self, comp: usize, mn: u64) -> (f64, f64) {
+        let mut rng = KeyedRng::new(combine_mixed(self.keys[comp], mn));
         let u1 = rng.normal();
         let u2 = rng.normal();
         (self.sqrt_cell * u1, self.sqrt_cell12 * u2)
@@ -84,10 +85,12 @@ impl BrownianPath for GridPath {
             return Err(bad("empty or reversed interval"));
         }
         let h = self.cell;
+        // A fixed step is one cell: its field mix is shared by all components.
+        let single = (n1 == n0 + 1).then(|| mix_field(n0));
         for c in 0..self.keys.len() {
             let (mut w, mut z) = (0.0, 0.0);
             for n in n0..n1 {
-                let (w2, hh) = self.cell_pair(c, n);
+                let (w2, hh) = self.cell_pair(c, single.unwrap_or_else(|| mix_field(n)));
                 chen_append(&mut w, &mut z, w2, h * (0.5 * w2 + hh), h);
             }
             dw[c] = w;

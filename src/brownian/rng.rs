@@ -26,7 +26,20 @@ pub fn mix64(mut z: u64) -> u64 {
 /// Combine a key with one more field (order-sensitive).
 #[inline]
 pub fn combine(key: u64, field: u64) -> u64 {
-    mix64(key ^ mix64(field.wrapping_add(GAMMA)))
+    combine_mixed(key, mix_field(field))
+}
+
+/// The field's half of [`combine`], `mix64(field + γ)`: shared by every key combined with the
+/// same field, so a caller combining many keys with one field computes it once.
+#[inline]
+pub fn mix_field(field: u64) -> u64 {
+    mix64(field.wrapping_add(GAMMA))
+}
+
+/// [`combine`] from the field's [`mix_field`]: `combine(k, f) = combine_mixed(k, mix_field(f))`.
+#[inline]
+pub fn combine_mixed(key: u64, mixed_field: u64) -> u64 {
+    mix64(key ^ mixed_field)
 }
 
 /// Key of trajectory `index` of a run with `seed`: fixed by the trajectory's global index,
