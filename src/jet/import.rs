@@ -309,6 +309,12 @@ impl Input {
         Input { file: file.to_string(), ..Default::default() }
     }
 
+    /// Whether the input's multiple time stepping becomes `[forces.coulomb] multiple_step`:
+    /// on, with `integrator 4` (legacy-jetspin, the only scheme that has it).
+    fn multiple_step_converted(&self) -> bool {
+        self.multiple_step.as_ref().is_some_and(|m| m.v) && self.integrator.as_ref().is_some_and(|i| i.v == 4)
+    }
+
     fn err(&self, line: usize, reason: impl Into<String>) -> Error {
         Error::Import { file: self.file.clone(), line: Some(line), reason: reason.into() }
     }
@@ -690,7 +696,7 @@ impl<'a> Converter<'a> {
         }
         if let Some(m) = inp.multiple_step.as_ref().filter(|m| m.v) {
             let integ = inp.integrator.as_ref().map_or(0, |i| i.v);
-            if integ == 4 {
+            if inp.multiple_step_converted() {
                 // Converted to `[forces.coulomb] multiple_step` (legacy-jetspin's, src/jet/mts.rs).
                 let every = self.required(&inp.ms_every, "multiple step every")?;
                 if every.v <= 2 {
@@ -898,8 +904,7 @@ impl<'a> Converter<'a> {
                 name if name.starts_with("dynamic") => on(&inp.refinement),
                 _ => false,
             };
-            let converted = feature.starts_with("multiple") && inp.integrator.as_ref().is_some_and(|i| i.v == 4);
-            if active && converted {
+            if feature.starts_with("multiple") && inp.multiple_step_converted() {
                 continue; // in [forces.coulomb] multiple_step, with its own comment
             }
             // An active feature's parameters can only be here if the feature was dropped.
@@ -1018,7 +1023,7 @@ impl<'a> Converter<'a> {
             d.kv("potential_v", f(v), &format!("{} [{unit}]", src(v0)));
         }
         d.table("forces.coulomb");
-        if let Some(m) = inp.multiple_step.as_ref().filter(|m| m.v && inp.integrator.as_ref().is_some_and(|i| i.v == 4)) {
+        if let Some(m) = inp.multiple_step.as_ref().filter(|_| inp.multiple_step_converted()) {
             // Checked in `check`: every > 2, cutoff ≥ 0, displacement > 0 (all in cm).
             let every = inp.ms_every.as_ref().map_or(0, |e| e.v);
             let rp = inp.ms_cutoff.as_ref().map_or(0.0, |c| c.v.pow10(-2));

@@ -127,18 +127,17 @@ pub struct MtsState {
     /// Points of the current list; 0 = no list yet.
     np: usize,
     pairs: Vec<(u32, u32)>,
+    /// Time of the latest list step.
     t0: f64,
     /// `F_out(t₀)` and the slope, per component.
     fout: [Vec<f64>; 3],
     slope: [Vec<f64>; 3],
     have_slope: bool,
-    /// The previous list step: time, positions, charges, radii, exact sum.
-    prev_t: f64,
-    prev_pos: [Vec<f64>; 5],
-    prev_f: [Vec<f64>; 3],
-    have_prev: bool,
-    /// Positions at the current list (for the displacement rule).
-    list_pos: [Vec<f64>; 3],
+    /// The latest list step's points (positions, charges, radii; with the inverse-square law,
+    /// which reads no radii, the x positions stand in) and exact sum: the next list step's
+    /// slope baseline, and the displacement rule's reference.
+    list_pts: [Vec<f64>; 5],
+    list_f: [Vec<f64>; 3],
     since_list: u32,
     list_now: bool,
     inner: [Vec<f64>; 3],
@@ -158,11 +157,8 @@ impl MtsState {
             fout: e(),
             slope: e(),
             have_slope: false,
-            prev_t: 0.0,
-            prev_pos: [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()],
-            prev_f: e(),
-            have_prev: false,
-            list_pos: e(),
+            list_pts: [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()],
+            list_f: e(),
             since_list: 0,
             list_now: true,
             inner: e(),
@@ -261,7 +257,7 @@ impl MtsState {
         let lim = 0.25 * dr * dr;
         let mut moved = 0;
         for i in 0..pts.x.len() {
-            let (dx, dy, dz) = (pts.x[i] - self.list_pos[0][i], pts.y[i] - self.list_pos[1][i], pts.z[i] - self.list_pos[2][i]);
+            let (dx, dy, dz) = (pts.x[i] - self.list_pts[0][i], pts.y[i] - self.list_pts[1][i], pts.z[i] - self.list_pts[2][i]);
             if dx * dx + dy * dy + dz * dz > lim {
                 moved += 1;
                 if moved >= 2 {
@@ -276,10 +272,12 @@ impl MtsState {
     /// rebuild the list, and set `F_out(t₀)` and the slope.
     fn list_step(&mut self, t: f64, pts: Points<'_>, f: [&mut [f64]; 3]) {
         let n = pts.x.len();
+        // `forces` resets the state when the point count changes, so np is 0 or n here.
+        let had_list = self.np == n;
         self.stats.list_steps += 1;
         self.stats.exact_sums += 1;
         let fs = [&*f[0], &*f[1], &*f[2]];
-        if self.have_slope && self.np == n {
+        if self.have_slope && had_list {
             self.inner_sum(pts);
             let dt = t - self.t0;
             let (mut num, mut den) = (0.0f64, 0.0f64);
@@ -294,10 +292,9 @@ impl MtsState {
                 self.stats.max_rel_error = self.stats.max_rel_error.max(num / den);
             }
         }
-        if self.np != n {
-            let sz = |v: &mut Vec<f64>| v.resize(n, 0.0);
-            for v in self.fout.iter_mut().chain(&mut self.slope).chain(&mut self.prev_f).chain(&mut self.list_pos).chain(&mut self.inner).chain(&mut self.prev_pos) {
-                sz(v);
+        if !had_list {
+            for v in self.fout.iter_mut().chain(&mut self.slope).chain(&mut self.list_f).chain(&mut self.inner).chain(&mut self.list_pts) {
+                v.resize(n, 0.0);
             }
             self.np = n;
         }
@@ -318,15 +315,15 @@ impl MtsState {
                 self.fout[c][i] = fs[c][i] - self.inner[c][i];
             }
         }
-        if self.have_prev && t > self.prev_t {
+        if had_list && t > self.t0 {
             // The previous list step's outer force under the current list.
-            let [px, py, pz, pq, pa] = std::mem::take(&mut self.prev_pos);
+            let [px, py, pz, pq, pa] = std::mem::take(&mut self.list_pts);
             self.inner_sum(Points { x: &px, y: &py, z: &pz, q: &pq, a: &pa });
-            self.prev_pos = [px, py, pz, pq, pa];
-            let dt = t - self.prev_t;
+            self.list_pts = [px, py, pz, pq, pa];
+            let dt = t - self.t0;
             for c in 0..3 {
                 for i in 0..n {
-                    self.slope[c][i] = (self.fout[c][i] - (self.prev_f[c][i] - self.inner[c][i])) / dt;
+                    self.slope[c][i] = (self.fout[c][i] - (self.list_f[c][i] - self.inner[c][i])) / dt;
                 }
             }
             self.have_slope = true;
@@ -334,17 +331,12 @@ impl MtsState {
             self.have_slope = false;
         }
         self.t0 = t;
-        self.prev_t = t;
-        for (d, s) in self.prev_pos.iter_mut().zip([pts.x, pts.y, pts.z, pts.q, if pts.a.len() == n { pts.a } else { pts.x }]) {
+        for (d, s) in self.list_pts.iter_mut().zip([pts.x, pts.y, pts.z, pts.q, if pts.a.len() == n { pts.a } else { pts.x }]) {
             d.copy_from_slice(s);
         }
         for c in 0..3 {
-            self.prev_f[c].copy_from_slice(fs[c]);
+            self.list_f[c].copy_from_slice(fs[c]);
         }
-        for (d, s) in self.list_pos.iter_mut().zip([pts.x, pts.y, pts.z]) {
-            d.copy_from_slice(s);
-        }
-        self.have_prev = true;
         self.since_list = 1;
         self.list_now = true; // the supporting values of this step may still need the slope
     }
