@@ -38,6 +38,9 @@ use statrs::distribution::{ContinuousCDF, Normal};
 mod common;
 use common::allocs;
 
+mod csv_rows;
+use csv_rows::read_csv;
+
 // ---------------------------------------------------------------------------------------------
 // Helpers
 // ---------------------------------------------------------------------------------------------
@@ -806,13 +809,6 @@ fn with_problem_covers_the_catalogue() {
 
 fn jetsde() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_jetsde"))
-}
-
-fn read_csv(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
-    let s = std::fs::read_to_string(path).unwrap();
-    let mut lines = s.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines.map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
 }
 
 /// `jetsde dt` on OU with EM end to end; then an independent fixed run at the recommended

@@ -12,15 +12,11 @@ use std::path::{Path, PathBuf};
 use jetsde::jet::run::{self, JetPath, JetScheme, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
+mod csv_rows;
+use csv_rows::read_csv;
+
 fn jetsde() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_jetsde"))
-}
-
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = s.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines.map(|l| head.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
 }
 
 fn tmp(name: &str) -> PathBuf {

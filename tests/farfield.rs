@@ -14,32 +14,23 @@ use jetsde::sde::Sde;
 mod common;
 use common::allocs;
 mod jet_scenes;
+mod splitmix;
+use splitmix::SplitMix;
 use jet_scenes::paper_material_scene;
 
-/// SplitMix64 uniforms on [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 type Cloud = [Vec<f64>; 4];
 
 /// Uniform in the unit cube, charges in ±[0.5, 1.5] (both signs).
 fn random_cloud(n: usize, seed: u64) -> Cloud {
-    let mut g = Rng(seed);
+    let mut g = SplitMix(seed);
     let mut c: Cloud = Default::default();
     for _ in 0..n {
         for v in c.iter_mut().take(3) {
-            v.push(g.u());
+            v.push(g.u01());
         }
-        let s = if g.u() < 0.5 { -1.0 } else { 1.0 };
-        c[3].push(s * (0.5 + g.u()));
+        let s = if g.u01() < 0.5 { -1.0 } else { 1.0 };
+        c[3].push(s * (0.5 + g.u01()));
     }
     c
 }
@@ -48,13 +39,13 @@ fn random_cloud(n: usize, seed: u64) -> Cloud {
 /// along x with a transverse wobble growing downstream, equal charges, the last `frozen`
 /// uncharged (as frozen beads are passed to the kernel).
 fn chain(n: usize, frozen: usize, seed: u64) -> Cloud {
-    let mut g = Rng(seed);
+    let mut g = SplitMix(seed);
     let mut c: Cloud = [vec![0.0], vec![0.0], vec![0.0], vec![2.0]];
     for k in 1..n {
         let s = k as f64 / n as f64;
         c[0].push(2e-4 * k as f64);
-        c[1].push(1e-3 * s * s * (7.0 * s).sin() + 2e-5 * (g.u() - 0.5));
-        c[2].push(1e-3 * s * s * (7.0 * s).cos() + 2e-5 * (g.u() - 0.5));
+        c[1].push(1e-3 * s * s * (7.0 * s).sin() + 2e-5 * (g.u01() - 0.5));
+        c[2].push(1e-3 * s * s * (7.0 * s).cos() + 2e-5 * (g.u01() - 0.5));
         c[3].push(if k >= n - frozen { 0.0 } else { 1.0 });
     }
     c

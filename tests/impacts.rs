@@ -8,21 +8,11 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+mod csv_rows;
+use csv_rows::read_csv;
+
 fn jetsde() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_jetsde"))
-}
-
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = s.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .map(|l| {
-            let cells: Vec<String> = l.split(',').map(String::from).collect();
-            assert_eq!(cells.len(), head.len(), "{}: row {l:?}", path.display());
-            head.iter().cloned().zip(cells).collect()
-        })
-        .collect()
 }
 
 fn f(r: &HashMap<String, String>, k: &str) -> f64 {

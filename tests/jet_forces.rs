@@ -26,6 +26,8 @@ type V3 = Vector3<f64>;
 mod common;
 use common::allocs;
 mod jet_scenes;
+mod splitmix;
+use splitmix::SplitMix;
 use jet_scenes::paper_material_scene;
 
 // ---------------------------------------------------------------------------------------------
@@ -40,30 +42,19 @@ fn scene(conventions: &str, extra: &str) -> Scene {
 
 const N: usize = 5;
 
-/// A small deterministic generator (SplitMix64) for "random" states.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// A bent, moving, stressed chain of N beads: positions ±40 % of l_step off the straight line,
 /// velocities up to 0.1 m/s, stresses up to ±500 Pa (both signs).
 fn model(sc: &Scene, seed: u64) -> (JetModel, Vec<f64>) {
     let (m, mut x) = JetModel::with_beads(sc, 1, 0, N).unwrap();
     let l = m.material.segment_length;
-    let mut g = Rng(seed);
+    let mut g = SplitMix(seed);
     for k in 1..=N {
         for c in 0..3 {
-            x[3 * (k - 1) + c] += 0.4 * l * g.uniform();
-            x[3 * N + 3 * (k - 1) + c] = 0.1 * g.uniform();
+            x[3 * (k - 1) + c] += 0.4 * l * g.sym();
+            x[3 * N + 3 * (k - 1) + c] = 0.1 * g.sym();
         }
-        x[6 * N + k - 1] = 500.0 * g.uniform();
+        x[6 * N + k - 1] = 500.0 * g.sym();
     }
     (m, x)
 }
@@ -446,16 +437,16 @@ fn viscoelastic_energy_decays_along_heun() {
     let run = |h: f64| {
         let (m, mut x) = JetModel::with_beads(&sc, 1, 0, N).unwrap();
         let l = m.material.segment_length;
-        let mut g = Rng(11);
+        let mut g = SplitMix(11);
         // Stretched: lengths 1–1.6 l_step with transverse offsets; velocities and stresses random.
         let mut p = V3::zeros();
         for k in 1..=N {
-            p += V3::new(l * (1.3 + 0.3 * g.uniform()), 0.4 * l * g.uniform(), 0.4 * l * g.uniform());
+            p += V3::new(l * (1.3 + 0.3 * g.sym()), 0.4 * l * g.sym(), 0.4 * l * g.sym());
             x[3 * (k - 1)..3 * k].copy_from_slice(p.as_slice());
             for c in 0..3 {
-                x[3 * N + 3 * (k - 1) + c] = 0.05 * g.uniform();
+                x[3 * N + 3 * (k - 1) + c] = 0.05 * g.sym();
             }
-            x[6 * N + k - 1] = 400.0 * g.uniform();
+            x[6 * N + k - 1] = 400.0 * g.sym();
         }
         let (mass, vol, gm, mu) = (m.derived.mass, m.derived.volume, m.material.elastic_modulus, m.material.viscosity);
         let energy = |x: &[f64]| {

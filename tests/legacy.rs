@@ -14,36 +14,27 @@ use jetsde::scheme::Scheme;
 use jetsde::sde::{Diffusion, Sde};
 
 mod common;
+mod splitmix;
+use splitmix::SplitMix;
 use common::allocs;
 
 fn case2() -> Scene {
     Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml")).unwrap()
 }
 
-/// SplitMix64 uniforms on (−1, 1).
-struct Rng(u64);
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// A bent chain of `n` beads (±40 % of l_step off the line), velocities up to 1 m/s, stresses
 /// ±500 Pa, a pending bead, and the last `frozen` beads frozen (as at the collector).
 fn state(sc: &Scene, n: usize, frozen: usize, seed: u64) -> (JetModel, Vec<f64>) {
     let (mut m, mut x) = JetModel::with_beads(sc, 1, 0, n).unwrap();
     let l = m.material.segment_length;
-    let mut g = Rng(seed);
+    let mut g = SplitMix(seed);
     for k in 1..=n {
         for c in 0..3 {
-            x[3 * (k - 1) + c] += 0.4 * l * g.u();
-            x[3 * n + 3 * (k - 1) + c] = g.u();
+            x[3 * (k - 1) + c] += 0.4 * l * g.sym();
+            x[3 * n + 3 * (k - 1) + c] = g.sym();
         }
-        x[6 * n + k - 1] = 500.0 * g.u();
+        x[6 * n + k - 1] = 500.0 * g.sym();
     }
     for k in n - frozen..n {
         m.beads.frozen[k] = true;
@@ -59,12 +50,12 @@ fn state(sc: &Scene, n: usize, frozen: usize, seed: u64) -> (JetModel, Vec<f64>)
 fn compare(m: &JetModel, x0: &[f64], steps: usize, what: &str) {
     let h: f64 = 1e-8;
     let d = m.diffusion().noise_dim();
-    let mut g = Rng(99);
+    let mut g = SplitMix(99);
     let (mut shared, mut plain) = (LegacyJetspin::new(m), LegacyJetspin::plain(m));
     let (mut xs, mut xp) = (x0.to_vec(), x0.to_vec());
     for step in 0..steps {
-        let dw: Vec<f64> = (0..d).map(|_| h.sqrt() * g.u()).collect();
-        let dz: Vec<f64> = dw.iter().map(|w| h * (0.5 * w + (h / 12.0).sqrt() * g.u())).collect();
+        let dw: Vec<f64> = (0..d).map(|_| h.sqrt() * g.sym()).collect();
+        let dz: Vec<f64> = dw.iter().map(|w| h * (0.5 * w + (h / 12.0).sqrt() * g.sym())).collect();
         let t = step as f64 * h;
         shared.step(m, t, h, &mut xs, &dw, &dz);
         plain.step(m, t, h, &mut xp, &dw, &dz);
