@@ -32,3 +32,29 @@ fn strong_and_weak_studies_do_not_depend_on_thread_count() {
         assert_eq!(x.estimate.to_bits(), y.estimate.to_bits());
     }
 }
+
+/// One jet trajectory gives the same state on 1 and 2 threads, whether it is started inside a
+/// pool or from a plain thread (then it moves onto a worker of the global pool and keeps the
+/// other worker spinning for its joins, jet/run.rs `with_hot_helper`). Case II to 7.5 ms at
+/// Δt = 1e-7 s passes every parallel branch of a fixed-step run: the next step's increments
+/// drawn beside the step from 32 beads on (and discarded at each of the ~100 insertions,
+/// whose new bead changes the keys), and the two-block Coulomb sum from 100 points on
+/// (n = 105 at the end).
+#[test]
+fn one_jet_trajectory_does_not_depend_on_thread_count() {
+    use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+    use jetsde::jet::scene::Scene;
+    let sc = Scene::load(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/scenes/paper-case-2.toml")).unwrap();
+    let c = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(7.5e-3), seed: 5, trajectory: 0, ..Default::default() };
+    let (m1, x1) = pool(1).install(|| run::run_to_state(&sc, &c)).unwrap();
+    assert!(m1.n() >= 103, "n = {}: the two-block Coulomb sum needs ≥ 100 points", m1.n());
+    let (m2, x2) = pool(2).install(|| run::run_to_state(&sc, &c)).unwrap();
+    let (m3, x3) = run::run_to_state(&sc, &c).unwrap();
+    for (m, x) in [(&m2, &x2), (&m3, &x3)] {
+        assert_eq!(m.beads.id, m1.beads.id);
+        assert_eq!(x.len(), x1.len());
+        for (a, b) in x.iter().zip(&x1) {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+    }
+}

@@ -845,7 +845,7 @@ pub const SERIES_HEADER: &[&str] = &[
 /// Run one trajectory of `scene`; write `timeseries.csv` (flushed at every row) into `out`
 /// if given, and the late observables and snapshots the scene's `[outputs]` asks for.
 /// `progress` receives the simulated time.
-pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &dyn Fn(f64)) -> Result<RunResult> {
+pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &(dyn Fn(f64) + Sync)) -> Result<RunResult> {
     run_inner(scene, cfg, out, progress, &|_, _| Ok(()), None).map(|r| r.0)
 }
 
@@ -857,7 +857,7 @@ pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64
 /// A per-step check for [`run_guarded`]: `(model, t0, t1, x0, x1)` after each step from `x0`
 /// at `t0` to `x1` at `t1`, before the finiteness check and the events (so `x0`, `x1` and the
 /// model share one bead set); an error stops the run with that error.
-pub type StepCheck<'a> = dyn FnMut(&JetModel, f64, f64, &[f64], &[f64]) -> Result<()> + 'a;
+pub type StepCheck<'a> = dyn FnMut(&JetModel, f64, f64, &[f64], &[f64]) -> Result<()> + Send + 'a;
 
 /// [`run`] without output, calling `check` after every step ([`StepCheck`]);
 /// [`super::diagnose::Guard`] is the stability guard of the extreme-case suite.
@@ -865,12 +865,112 @@ pub fn run_guarded(scene: &Scene, cfg: &RunConfig, check: &mut StepCheck<'_>) ->
     run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(()), Some(check)).map(|r| r.0)
 }
 
+/// Beads from which a fixed-step run on more than one thread draws the next step's Brownian
+/// increments ([`NoiseAhead`]) beside the current step. A draw costs ≈ 15 ns per Wiener
+/// component (3 per bead; `GridPath`), the join ≈ 1 µs: from 32 beads the draw is worth
+/// moving off the step's thread.
+pub const NOISE_AHEAD_MIN: usize = 32;
+
+/// One fixed step of `sch` from `t` to `t + h` with the increments `dw`, `dz`; with `next =
+/// (path, t1, t2, dw_next, dz_next)`, the path's increments over the next step `[t1, t2]` are
+/// drawn into `dw_next`, `dz_next` beside it (`rayon::join`: on a second worker if one is free,
+/// else in turn). Returns whether that draw succeeded (`false` without `next`). What a
+/// fixed-step run does per step ([`NoiseAhead`]); public for the benches.
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+pub fn step_drawing_ahead(
+    sch: &mut dyn Scheme<JetModel>,
+    model: &JetModel,
+    t: f64,
+    h: f64,
+    x: &mut [f64],
+    dw: &[f64],
+    dz: &[f64],
+    next: Option<(&mut (dyn BrownianPath + 'static), f64, f64, &mut [f64], &mut [f64])>,
+) -> bool {
+    match next {
+        Some((path, t1, t2, dw_next, dz_next)) => {
+            let (_, drawn) = rayon::join(|| sch.step(model, t, h, x, dw, dz), || path.increment(t1, t2, dw_next, Some(dz_next)));
+            drawn.is_ok()
+        }
+        None => {
+            sch.step(model, t, h, x, dw, dz);
+            false
+        }
+    }
+}
+
+/// The next fixed step's increments, drawn on a second thread while the current step runs.
+/// A path's increments are pure functions of its keys and the step's end times (grid cells,
+/// tree nodes), so drawing them a step early changes no value: runs on one and two threads
+/// stay identical. A bead-set change (new keys) discards them.
+struct NoiseAhead {
+    dw: Vec<f64>,
+    dz: Vec<f64>,
+    /// The step index (`steps`) the buffers hold the increments of.
+    step: Option<u64>,
+}
+
+/// One trajectory, on a rayon worker. Called from outside the pool (the CLI's `run`, a test,
+/// a library user's thread), it moves onto a worker for its whole length first: from outside,
+/// every `rayon::join` of the step (the Coulomb row blocks, the legacy pair, the noise drawn
+/// ahead) would inject its job into the pool and sleep until it is done, tens of µs per join
+/// (measured: a first-hit run with joins from 48 beads on took 48.5 s CPU against 29.7 s);
+/// on a worker a join costs about a microsecond, and nothing at all on a 1-thread pool.
 fn run_inner(
     scene: &Scene,
     cfg: &RunConfig,
     out: Option<&Path>,
-    progress: &dyn Fn(f64),
-    on_hit: &dyn Fn(&FirstHit, f64) -> Result<()>,
+    progress: &(dyn Fn(f64) + Sync),
+    on_hit: &(dyn Fn(&FirstHit, f64) -> Result<()> + Sync),
+    check: Option<&mut StepCheck<'_>>,
+) -> Result<(RunResult, JetModel, Vec<f64>)> {
+    if rayon::current_thread_index().is_none() {
+        return rayon::scope(|_| with_hot_helper(|| run_on_worker(scene, cfg, out, progress, on_hit, check)));
+    }
+    run_on_worker(scene, cfg, out, progress, on_hit, check)
+}
+
+/// `f()` with the pool's other workers kept awake for its whole length, taking the jobs its
+/// `rayon::join`s leave. An idle rayon worker sleeps within ≈ 10 µs, and waking it on this
+/// 2-vCPU VM costs 9–14 µs per join (measured with 13–270 µs of serial work between joins)
+/// against 1.3–1.8 µs while it spins, so the joins of one trajectory's step, which come every
+/// 20–100 µs, pay only with the helper awake. It spins (one core at 100 %) until `f` returns
+/// or unwinds. For a single trajectory only: in an ensemble the workers run trajectories.
+/// Call it on a worker (inside `install`); on a 1-thread pool it is `f()`.
+pub fn with_hot_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    if rayon::current_num_threads() < 2 {
+        return f();
+    }
+    struct Done<'a>(&'a AtomicBool);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release); // also when `f` unwinds: the helper must stop
+        }
+    }
+    let done = AtomicBool::new(false);
+    let (r, ()) = rayon::join(
+        || {
+            let _d = Done(&done);
+            f()
+        },
+        || {
+            while !done.load(Ordering::Acquire) {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::hint::spin_loop();
+                }
+            }
+        },
+    );
+    r
+}
+
+fn run_on_worker(
+    scene: &Scene,
+    cfg: &RunConfig,
+    out: Option<&Path>,
+    progress: &(dyn Fn(f64) + Sync),
+    on_hit: &(dyn Fn(&FirstHit, f64) -> Result<()> + Sync),
     mut check: Option<&mut StepCheck<'_>>,
 ) -> Result<(RunResult, JetModel, Vec<f64>)> {
     let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed, cfg.trajectory)?;
@@ -908,6 +1008,7 @@ fn run_inner(
     let mut sch = cfg.scheme.build(&model)?;
     let mut dw = vec![0.0; model.diffusion().noise_dim()];
     let mut dz = dw.clone();
+    let mut ahead = NoiseAhead { dw: dw.clone(), dz: dw.clone(), step: None };
     let mut x_prev = x.clone();
     let mut contacts = Vec::new();
     let mut first_contact: Option<f64> = None;
@@ -1059,11 +1160,23 @@ fn run_inner(
                 let t1 = (steps + 1) as f64 * cfg.dt;
                 let m = model.diffusion().noise_dim();
                 if m > 0 {
-                    path.increment(t, t1, &mut dw, Some(&mut dz))?;
+                    if ahead.step == Some(steps) {
+                        std::mem::swap(&mut dw, &mut ahead.dw);
+                        std::mem::swap(&mut dz, &mut ahead.dz);
+                    } else {
+                        path.increment(t, t1, &mut dw, Some(&mut dz))?;
+                    }
                 }
+                ahead.step = None;
                 x_prev.clear();
                 x_prev.extend_from_slice(&x);
-                sch.step(&model, t, cfg.dt, &mut x, &dw[..m], &dz[..m]);
+                let draw = m > 0 && steps + 1 < total_steps && model.n() >= NOISE_AHEAD_MIN && rayon::current_num_threads() > 1;
+                let t2 = (steps + 2) as f64 * cfg.dt;
+                let next = draw.then(|| (path.as_mut(), t1, t2, &mut ahead.dw[..], &mut ahead.dz[..]));
+                // A failed draw is retried (and reported) in place at the next step.
+                if step_drawing_ahead(sch.as_mut(), &model, t, cfg.dt, &mut x, &dw[..m], &dz[..m], next) {
+                    ahead.step = Some(steps + 1);
+                }
                 if let Some(e) = sch.take_failure() {
                     return Err(e);
                 }
@@ -1081,8 +1194,11 @@ fn run_inner(
                     sch = cfg.scheme.build(&model)?;
                     path.set_keys(&keys(&model));
                     let m = model.diffusion().noise_dim();
-                    dw.resize(m, 0.0);
-                    dz.resize(m, 0.0);
+                    for v in [&mut dw, &mut dz, &mut ahead.dw, &mut ahead.dz] {
+                        v.resize(m, 0.0);
+                    }
+                    // Drawn for the old keys.
+                    ahead.step = None;
                 }
                 (t1, log)
             };
