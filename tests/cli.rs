@@ -99,3 +99,19 @@ fn list_and_help() {
         assert!(s.contains(c), "--help lacks {c}");
     }
 }
+
+/// An ensemble's summary line names how it stepped: the tolerance of an adaptive ensemble (its
+/// `dt` is unused), the step of a fixed one.
+#[test]
+fn ensemble_summary_names_adaptive_tolerance_or_step() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/scenes/drag-bead.toml");
+    for (extra, want) in [(&["--path", "tree", "--adaptive", "--tol", "1e-2", "--scheme", "sra3"][..], "adaptive, tol = 1e-2"), (&["--dt", "1e-5"][..], "dt = 1e-5 s")] {
+        let dir = std::env::temp_dir().join(format!("jetsde-cli-ens-{}-{}", std::process::id(), want.len()));
+        let out = jetsde().args(["ensemble", scene, "--trajectories", "2", "--until", "0.0005"]).args(extra).arg("--out").arg(&dir).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let line = stdout.lines().find(|l| l.contains("trajectories")).unwrap_or_else(|| panic!("no summary line: {stdout}"));
+        assert!(line.contains(want), "{line}");
+        assert_eq!(line.contains("dt ="), !extra.contains(&"--adaptive"), "{line}");
+    }
+}

@@ -829,7 +829,12 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     let hits = &res.hits;
     let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
     let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));
-    println!("{} ({} trajectories, {} hit the collector, {}, dt = {:e} s):", sc.spec.name, trajectories, hits.len(), cfg.scheme, cfg.dt);
+    // Adaptive runs leave `dt` unused: name their tolerance instead.
+    let steps = match &cfg.adaptive {
+        Some(a) => format!("adaptive, tol = {:e}", a.tol),
+        None => format!("dt = {:e} s", cfg.dt),
+    };
+    println!("{} ({} trajectories, {} hit the collector, {}, {steps}):", sc.spec.name, trajectories, hits.len(), cfg.scheme);
     println!("  t_first = {:.4e} ± {:.1e} s   v_jet = {:.2} ± {:.2} m/s   lambda = {:.1} ± {:.1} cm   Lambda = {:.2} ± {:.2}",
         t.mean, t.sd, v.mean, v.sd, 100.0 * l.mean, 100.0 * l.sd, q.mean, q.sd);
     if let Some(late) = &res.late {
