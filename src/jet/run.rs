@@ -934,8 +934,8 @@ fn run_inner(
 /// `rayon::join`s leave. An idle rayon worker sleeps within ≈ 10 µs, and waking it on this
 /// 2-vCPU VM costs 9–14 µs per join (measured with 13–270 µs of serial work between joins)
 /// against 1.3–1.8 µs while it spins, so the joins of one trajectory's step, which come every
-/// 20–100 µs, pay only with the helper awake. It spins (one core at 100 %) until `f` returns
-/// or unwinds. For a single trajectory only: in an ensemble the workers run trajectories.
+/// 20–100 µs, pay only with the helper awake. It spins (one core at 100 %, yielding to other
+/// runnable threads every 64 empty polls) until `f` returns or unwinds. For a single trajectory only: in an ensemble the workers run trajectories.
 /// Call it on a worker (inside `install`); on a 1-thread pool it is `f()`.
 pub fn with_hot_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -955,9 +955,20 @@ pub fn with_hot_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
             f()
         },
         || {
+            let mut idle = 0u32;
             while !done.load(Ordering::Acquire) {
-                if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                    std::hint::spin_loop();
+                if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                    idle = 0;
+                } else {
+                    idle = idle.wrapping_add(1);
+                    // Every 64 empty polls give the core to any other runnable thread (on a
+                    // shared machine the spinning must not starve other work; with nothing
+                    // else runnable `sched_yield` returns at once).
+                    if idle % 64 == 0 {
+                        std::thread::yield_now();
+                    } else {
+                        std::hint::spin_loop();
+                    }
                 }
             }
         },
