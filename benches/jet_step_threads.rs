@@ -12,7 +12,7 @@
 //! cores free: run it on an idle machine (`uptime`), and read the one-thread column against
 //! `jet_step_cpu.rs` (CPU time) to see whether the machine was.
 //!
-//! Run: `cargo bench --bench jet_step_threads` (about two minutes).
+//! Run: `cargo bench --bench jet_step_threads` (about 10 s once built; the states take most).
 
 #[allow(dead_code)] // this bench uses only the states
 #[path = "common/jet.rs"]
