@@ -58,3 +58,16 @@ fn one_jet_trajectory_does_not_depend_on_thread_count() {
         }
     }
 }
+
+/// The spinning helper stops when the work it accompanies panics: the panic reaches the caller
+/// instead of leaving the helper spinning and the join waiting on it forever (without the stop
+/// on unwind this test hangs). And on a 2-thread pool the work's result comes back.
+#[test]
+fn the_spinning_helper_stops_when_its_work_panics() {
+    use jetsde::jet::run::with_hot_helper;
+    let p = pool(2);
+    assert_eq!(p.install(|| with_hot_helper(|| rayon::join(|| 20, || 22))), (20, 22));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| p.install(|| with_hot_helper(|| -> u32 { panic!("work failed") }))));
+    let msg = r.expect_err("the panic must propagate");
+    assert_eq!(msg.downcast_ref::<&str>(), Some(&"work failed"));
+}
