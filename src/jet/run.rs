@@ -912,10 +912,11 @@ struct NoiseAhead {
 
 /// One trajectory, on a rayon worker. Called from outside the pool (the CLI's `run`, a test,
 /// a library user's thread), it moves onto a worker for its whole length first: from outside,
-/// every `rayon::join` of the step (the Coulomb row blocks, the legacy pair, the noise drawn
-/// ahead) would inject its job into the pool and sleep until it is done, tens of µs per join
-/// (measured: a first-hit run with joins from 48 beads on took 48.5 s CPU against 29.7 s);
-/// on a worker a join costs about a microsecond, and nothing at all on a 1-thread pool.
+/// every `rayon::join` of the step (the Coulomb row blocks, the noise drawn ahead) would inject
+/// its job into the pool and sleep until it is done, tens of µs per join (measured: case II's
+/// exact first hit at Δt = 1e-8 s on one thread, 71.6 s wall from outside, 57.0 s on a
+/// worker); on a worker a join costs about a microsecond, and nothing at all on a 1-thread
+/// pool.
 fn run_inner(
     scene: &Scene,
     cfg: &RunConfig,
@@ -935,8 +936,9 @@ fn run_inner(
 /// 2-vCPU VM costs 9–14 µs per join (measured with 13–270 µs of serial work between joins)
 /// against 1.3–1.8 µs while it spins, so the joins of one trajectory's step, which come every
 /// 20–100 µs, pay only with the helper awake. It spins (one core at 100 %, yielding to other
-/// runnable threads every 64 empty polls) until `f` returns or unwinds. For a single trajectory only: in an ensemble the workers run trajectories.
-/// Call it on a worker (inside `install`); on a 1-thread pool it is `f()`.
+/// runnable threads every 64 empty polls) until `f` returns or unwinds. For a single
+/// trajectory only: in an ensemble the workers run trajectories. Call it on a worker (inside
+/// `install`); on a 1-thread pool it is `f()`.
 pub fn with_hot_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     use std::sync::atomic::{AtomicBool, Ordering};
     if rayon::current_num_threads() < 2 {
@@ -964,7 +966,7 @@ pub fn with_hot_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
                     // Every 64 empty polls give the core to any other runnable thread (on a
                     // shared machine the spinning must not starve other work; with nothing
                     // else runnable `sched_yield` returns at once).
-                    if idle % 64 == 0 {
+                    if idle.is_multiple_of(64) {
                         std::thread::yield_now();
                     } else {
                         std::hint::spin_loop();
@@ -1020,6 +1022,8 @@ fn run_on_worker(
     let mut dw = vec![0.0; model.diffusion().noise_dim()];
     let mut dz = dw.clone();
     let mut ahead = NoiseAhead { dw: dw.clone(), dz: dw.clone(), step: None };
+    // Whether a second worker can draw ahead (fixed for the run: the pool does not change).
+    let two_threads = rayon::current_num_threads() > 1;
     let mut x_prev = x.clone();
     let mut contacts = Vec::new();
     let mut first_contact: Option<f64> = None;
@@ -1181,7 +1185,7 @@ fn run_on_worker(
                 ahead.step = None;
                 x_prev.clear();
                 x_prev.extend_from_slice(&x);
-                let draw = m > 0 && steps + 1 < total_steps && model.n() >= NOISE_AHEAD_MIN && rayon::current_num_threads() > 1;
+                let draw = m > 0 && steps + 1 < total_steps && model.n() >= NOISE_AHEAD_MIN && two_threads;
                 let t2 = (steps + 2) as f64 * cfg.dt;
                 let next = draw.then(|| (path.as_mut(), t1, t2, &mut ahead.dw[..], &mut ahead.dz[..]));
                 // A failed draw is retried (and reported) in place at the next step.
