@@ -28,7 +28,7 @@ use crate::study::{self, Progress, StrongConfig, TimingConfig, WeakConfig};
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Worker threads for ensembles (default: all cores). Results do not depend on it.
+    /// Worker threads (default: all cores): ensembles run trajectories side by side; a single run draws the next step's noise and, from 100 points, half of each Coulomb sum on a second thread (use 1 on a busy machine). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
 }
