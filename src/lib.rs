@@ -28,5 +28,6 @@ pub mod scheme;
 pub mod sde;
 pub mod solve;
 pub mod study;
+pub mod vmath;
 
 pub use error::{Error, Result};

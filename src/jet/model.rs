@@ -209,6 +209,9 @@ struct Scratch {
     /// `ln l` per segment when the drag is present (its power law reads it once per velocity
     /// state; `a±` share one geometry pass, so it is computed once for both).
     lnlen: Vec<f64>,
+    /// Per bead, the tangential air speed `u` and then the drag magnitude (velocity part).
+    du: Vec<f64>,
+    dmag: Vec<f64>,
     tan: Vec<V3>,
     ldot: Vec<f64>,
     area: Vec<f64>,
@@ -465,7 +468,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.lnlen, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
             grow(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -690,7 +693,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.lnlen, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
             resize(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -714,12 +717,15 @@ impl JetModel {
             let il = 1.0 / l;
             s.len[k] = l;
             if drag {
-                s.lnlen[k] = l.ln();
+                s.lnlen[k] = l; // its logarithm below, for the whole slice at once
             }
             s.tan[k] = e * il;
             let area = self.beads.volume[k - 1] * il;
             s.area[k] = area;
             s.sarea[k] = area.sqrt();
+        }
+        if geometry && drag {
+            crate::vmath::ln_in_place(&mut s.lnlen[1..=n]);
         }
         let pending_r = self.pending.map(|_| self.pending_position(r0, if n > 0 { Self::r(x, 1) } else { r0 }));
         // The force terms this evaluation includes.
@@ -855,6 +861,30 @@ impl JetModel {
             // JETSPIN v1.20: l_k → 1 cm (see LiftLength::LengthUnit).
             LiftLength::LengthUnit => 0.01,
         };
+        // Tangential air speed u per bead, then the drag's l^0.905 |u|^p = exp(0.905 ln l +
+        // p ln|u|) for all beads at once: `vmath`'s slice ln/exp run 4 lanes wide (the scalar
+        // C-library calls were ≈ 23 % of a multiple-time-stepping run; benches/README.md).
+        // u = 0 gives ln 0 = −∞ and exp(−∞) = 0, as powf(0, p) does; l > 0 for a live
+        // segment. Frozen beads get values too (their tangents are set), unread.
+        if act.drag || act.lift {
+            for k in 1..=n {
+                s.du[k] = (Self::v(x, n, k) - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
+            }
+        }
+        if act.drag {
+            let p = match self.conventions.drag {
+                DragLaw::EvenLegacy => 1.19,
+                DragLaw::Odd => 0.19,
+            };
+            for k in 1..=n {
+                s.dmag[k] = s.du[k].abs();
+            }
+            crate::vmath::ln_in_place(&mut s.dmag[1..=n]);
+            for k in 1..=n {
+                s.dmag[k] = 0.905 * s.lnlen[k] + p * s.dmag[k];
+            }
+            crate::vmath::exp_in_place(&mut s.dmag[1..=n]);
+        }
         for k in 1..=n {
             let o = 3 * (k - 1);
             let vk = Self::v(x, n, k);
@@ -881,15 +911,11 @@ impl JetModel {
             let mk = self.beads.mass[k - 1];
             let mut f = s.fpos[k];
             if act.drag || act.lift {
-                let u = (vk - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
+                let u = s.du[k];
                 if act.drag {
-                    // l^0.905 |u|^p = exp(0.905 ln l + p ln|u|): two logarithms and one
-                    // exponential instead of two `powf`. u = 0 gives ln 0 = −∞ and exp(−∞) = 0,
-                    // as powf(0, p) does; l > 0 for a live segment.
-                    let (ll, lu) = (s.lnlen[k], u.abs().ln());
                     let mag = match self.conventions.drag {
-                        DragLaw::EvenLegacy => d.drag_coefficient * (0.905 * ll + 1.19 * lu).exp(),
-                        DragLaw::Odd => d.drag_coefficient * (0.905 * ll + 0.19 * lu).exp() * u,
+                        DragLaw::EvenLegacy => d.drag_coefficient * s.dmag[k],
+                        DragLaw::Odd => d.drag_coefficient * s.dmag[k] * u,
                     };
                     f -= s.tan[k] * mag;
                 }
