@@ -12,20 +12,18 @@
 //!
 //! Run: `cargo bench --bench coulomb_cpu` (about a minute); `-- 150 500` restricts N.
 
+#[path = "common/timing.rs"]
+mod timing;
+
 use std::hint::black_box;
 
 use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
-use jetsde::report::thread_cpu_ns;
+use timing::cpu_ns;
 use rand_core::Rng;
 
 const SIZES: [usize; 4] = [150, 500, 2000, 5000];
 const REPEATS: usize = 15;
-
-/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`), in ns.
-fn cpu_ns() -> f64 {
-    thread_cpu_ns().expect("clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed")
-}
 
 struct State {
     x: Vec<f64>,
@@ -78,27 +76,17 @@ fn main() {
                 k.forces(black_box(&s.x), &s.y, &s.z, &s.q, &s.a, &mut fx, &mut fy, &mut fz).expect("lengths");
                 black_box(&fx);
             };
-            // Calls per sample: ≥ 2 ms of the slowest kernel's estimate, from one timed call each.
-            let reps: Vec<usize> = ks
-                .iter()
-                .map(|(_, k)| {
-                    call(k);
-                    let t0 = cpu_ns();
-                    call(k);
-                    (2e6 / (cpu_ns() - t0).max(1.0)).ceil() as usize
-                })
-                .collect();
-            let mut best = vec![f64::INFINITY; ks.len()];
-            for _ in 0..REPEATS {
-                for (i, (_, k)) in ks.iter().enumerate() {
-                    let t0 = cpu_ns();
-                    for _ in 0..reps[i] {
-                        call(k);
-                    }
-                    let t = (cpu_ns() - t0) / (reps[i] * n * (n - 1)) as f64;
-                    best[i] = best[i].min(t);
+            // Samples of ≥ 2 ms (CPU ns); per call, then per ordered pair.
+            let best: Vec<f64> = timing::min_per_call(ks.len(), 2e6, 1.0, REPEATS, |i, reps| {
+                let t0 = cpu_ns();
+                for _ in 0..reps {
+                    call(&ks[i].1);
                 }
-            }
+                cpu_ns() - t0
+            })
+            .into_iter()
+            .map(|t| t / (n * (n - 1)) as f64)
+            .collect();
             let row: Vec<String> = ks.iter().zip(&best).map(|((name, _), t)| format!("{name} {t:.3}")).collect();
             println!("{law:?} N={n}: {}", row.join(" | "));
         }

@@ -9,20 +9,17 @@
 
 #[path = "common/jet.rs"]
 mod jet;
+#[path = "common/timing.rs"]
+mod timing;
 
 use std::hint::black_box;
 
 use jet::H;
+use timing::cpu_ns;
 use jetsde::jet::model::JetModel;
-use jetsde::report::thread_cpu_ns;
 use jetsde::sde::{Diffusion, Sde};
 
 type V3 = nalgebra::Vector3<f64>;
-
-/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`), in ns.
-fn cpu_ns() -> f64 {
-    thread_cpu_ns().expect("clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed")
-}
 
 fn main() {
     // Everything runs on the single worker of a 1-thread pool: there `rayon::join` runs both
@@ -66,24 +63,14 @@ fn measure() {
                 assert!(x.iter().all(|v| v.is_finite()), "non-finite state after one step");
             }
         };
-        let reps: Vec<usize> = (0..names.len())
-            .map(|v| {
+        // Samples of ≥ 5 ms (CPU ns), 15 rounds.
+        let best = timing::min_per_call(names.len(), 5e6, 1.0, 15, |v, reps| {
+            let t0 = cpu_ns();
+            for _ in 0..reps {
                 call(v);
-                let t0 = cpu_ns();
-                call(v);
-                (5e6 / (cpu_ns() - t0).max(1.0)).ceil() as usize
-            })
-            .collect();
-        let mut best = vec![f64::INFINITY; names.len()];
-        for _ in 0..15 {
-            for v in 0..names.len() {
-                let t0 = cpu_ns();
-                for _ in 0..reps[v] {
-                    call(v);
-                }
-                best[v] = best[v].min((cpu_ns() - t0) / reps[v] as f64);
             }
-        }
+            cpu_ns() - t0
+        });
         for (name, b) in names.iter().zip(&best) {
             println!("n={n} {name}: {:.1} µs", b / 1e3);
         }

@@ -17,6 +17,9 @@
 #[allow(dead_code)] // this bench uses only the states
 #[path = "common/jet.rs"]
 mod jet;
+#[allow(dead_code)] // the wall clock here, not cpu_ns
+#[path = "common/timing.rs"]
+mod timing;
 
 use std::time::Instant;
 
@@ -73,25 +76,18 @@ fn main() {
             assert!(x.iter().all(|v| v.is_finite()), "non-finite state after one step");
             t0.elapsed().as_secs_f64()
         };
-        // Repetitions for ≥ 5 ms per sample, from one timed call on one thread.
-        let reps: Vec<usize> = (0..nv)
-            .map(|v| {
-                pools[0].install(|| run(v, false, 1));
-                let one = pools[0].install(|| run(v, false, 1));
-                (5e-3 / one.max(1e-9)).ceil() as usize
-            })
-            .collect();
-        let mut best = [vec![f64::INFINITY; nv], vec![f64::INFINITY; nv]];
-        for _ in 0..15 {
-            for v in 0..nv {
-                let a = pools[0].install(|| run(v, false, reps[v]));
-                best[0][v] = best[0][v].min(a / reps[v] as f64);
-                let b = pools[1].install(|| with_hot_helper(|| run(v, true, reps[v])));
-                best[1][v] = best[1][v].min(b / reps[v] as f64);
+        // Variant 2v: scheme v on one thread; 2v + 1: on two, drawing ahead with the helper
+        // spinning. Samples of ≥ 5 ms (seconds), 15 rounds.
+        let best = timing::min_per_call(2 * nv, 5e-3, 1e-9, 15, |w, reps| {
+            let v = w / 2;
+            if w % 2 == 0 {
+                pools[0].install(|| run(v, false, reps))
+            } else {
+                pools[1].install(|| with_hot_helper(|| run(v, true, reps)))
             }
-        }
+        });
         for (v, name) in names.iter().enumerate() {
-            let (one, two) = (best[0][v] * 1e6, best[1][v] * 1e6);
+            let (one, two) = (best[2 * v] * 1e6, best[2 * v + 1] * 1e6);
             println!(
                 "n={n} legacy-jetspin {name}: 1 thread {one:.1} µs ({:.1}× JETSPIN), 2 threads {two:.1} µs ({:.1}×), 2/1 speed-up {:.2}",
                 JETSPIN_STEP_US / one,
