@@ -164,6 +164,7 @@ impl Scheme<JetModel> for LegacyJetspin {
             None => model.drift(t, x, &mut self.f0),
         }
         let sh = h.sqrt();
+        let inv_2sh = 1.0 / (2.0 * sh);
         if self.shared {
             // Υ₊ into y, Υ₋ into ym: the same positions and stresses, velocities ± b√h.
             for i in (0..rv).chain(sv..x.len()) {
@@ -215,7 +216,7 @@ impl Scheme<JetModel> for LegacyJetspin {
                 let vn = x[i];
                 let vnew = vn
                     + self.b[i] * w
-                    + (self.ap[i] - self.am[i]) * z / (2.0 * sh)
+                    + (self.ap[i] - self.am[i]) * z * inv_2sh
                     + 0.25 * h * (self.ap[i] + 2.0 * self.f0[i] + self.am[i]);
                 x[j] += 0.5 * h * (vn + vnew);
                 x[i] = vnew;

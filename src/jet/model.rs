@@ -206,6 +206,8 @@ pub struct Pending {
 #[derive(Debug, Default)]
 struct Scratch {
     len: Vec<f64>,
+    /// `1/l` per segment (the geometry pass's one division, reused by the stress rate).
+    ilen: Vec<f64>,
     /// `ln l` per segment when the drag is present (its power law reads it once per velocity
     /// state; `a±` share one geometry pass, so it is computed once for both).
     lnlen: Vec<f64>,
@@ -468,7 +470,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.ilen, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
             grow(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -619,7 +621,7 @@ impl JetModel {
         }
         let (r0, v0) = (self.nozzle.position(t), self.nozzle.velocity(t));
         let g = self.material.elastic_modulus;
-        let tau = self.derived.tau;
+        let itau = 1.0 / self.derived.tau;
         for k in 1..=n {
             out[k - 1] = 0.0;
             if self.beads.frozen[k - 1] || self.terms.viscoelastic.is_none() {
@@ -627,9 +629,8 @@ impl JetModel {
             }
             let (rp, vp) = if k == 1 { (r0, v0) } else { (Self::r(x, k - 1), Self::v(x, n, k - 1)) };
             let e = Self::r(x, k) - rp;
-            let l = e.norm();
-            let ldot = (Self::v(x, n, k) - vp).dot(&e) / l;
-            out[k - 1] = g * ldot / l - x[6 * n + k - 1] / tau;
+            // G l̇/l = G (Δv·e)/|e|²: one division and no square root.
+            out[k - 1] = g * (Self::v(x, n, k) - vp).dot(&e) / e.norm_squared() - x[6 * n + k - 1] * itau;
         }
     }
 }
@@ -693,7 +694,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
+        for v in [&mut s.len, &mut s.ilen, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
             resize(v, n + 2);
         }
         for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
@@ -716,6 +717,7 @@ impl JetModel {
             // One division per segment (nalgebra's `e / l` divides each component).
             let il = 1.0 / l;
             s.len[k] = l;
+            s.ilen[k] = il;
             if drag {
                 s.lnlen[k] = l; // its logarithm below, for the whole slice at once
             }
@@ -923,7 +925,9 @@ impl JetModel {
                     f -= s.kappa_c[k] * (rho_a * Self::mean_area(s, k) * lift_len(k) * u * u);
                 }
             }
-            let acc = f / mk;
+            // One division per bead, not one per component (the divider is shared with sqrt
+            // and is the scarce unit of this loop on Zen 1).
+            let acc = f * (1.0 / mk);
             for i in 0..3 {
                 out[3 * n + o + i] = acc[i];
             }
@@ -933,13 +937,14 @@ impl JetModel {
         // of this evaluation (frozen beads have a = 0 in `out`, the nozzle its prescribed a).
         let Some(law) = self.terms.viscoelastic else { return };
         let a0 = self.nozzle.acceleration(t);
+        let itau = 1.0 / d.tau;
         for k in 1..=n {
             if self.beads.frozen[k - 1] {
                 continue;
             }
-            let elastic = m.elastic_modulus * s.ldot[k] / s.len[k];
+            let elastic = m.elastic_modulus * s.ldot[k] * s.ilen[k];
             out[6 * n + k - 1] = match law {
-                StressModel::Maxwell => elastic - x[6 * n + k - 1] / d.tau,
+                StressModel::Maxwell => elastic - x[6 * n + k - 1] * itau,
                 StressModel::KelvinVoigt => {
                     let acc = |j: usize| {
                         let o = 3 * n + 3 * (j - 1);
