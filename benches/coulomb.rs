@@ -31,38 +31,18 @@
 //! Run: `cargo bench --bench coulomb -- --noplot` (one group: append e.g. `'N=2000/'`).
 
 mod common;
+#[path = "common/cloud.rs"]
+mod cloud;
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main, measurement::WallTime};
-use jetsde::brownian::rng::KeyedRng;
+use cloud::{Cloud, cloud};
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
-use rand_core::Rng;
 
 const SIZES: [usize; 4] = [150, 500, 2000, 5000];
 const THREAD_SIZES: [usize; 6] = [50, 100, 150, 200, 300, 500];
 
-struct State {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    q: Vec<f64>,
-    a: Vec<f64>,
-}
-
-fn state(n: usize) -> State {
-    let mut rng = KeyedRng::new(0xC0u64 ^ n as u64);
-    let mut u = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-    let mut s = State { x: vec![], y: vec![], z: vec![], q: vec![], a: vec![] };
-    for _ in 0..n {
-        s.x.push(u());
-        s.y.push(u());
-        s.z.push(u());
-        s.q.push(0.5 + u());
-        s.a.push(0.01 + 0.1 * u());
-    }
-    s
-}
 
 fn law_name(law: CoulombLaw) -> &'static str {
     match law {
@@ -72,7 +52,7 @@ fn law_name(law: CoulombLaw) -> &'static str {
 }
 
 /// Time `k` on `s` (serial, or `forces_par` inside `pool`).
-fn time(g: &mut BenchmarkGroup<'_, WallTime>, id: String, k: &Coulomb, s: &State, pool: Option<&rayon::ThreadPool>) {
+fn time(g: &mut BenchmarkGroup<'_, WallTime>, id: String, k: &Coulomb, s: &Cloud, pool: Option<&rayon::ThreadPool>) {
     let n = s.x.len();
     let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     g.bench_function(id, |b| match pool {
@@ -99,7 +79,7 @@ fn bench(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("2-thread pool");
     eprintln!("coulomb bench: best SIMD path on this CPU = {:?}", SimdPath::detect());
     for n in SIZES {
-        let s = state(n);
+        let s = cloud(n);
         let mut g = c.benchmark_group(format!("coulomb/N={n}"));
         g.throughput(Throughput::Elements((n * (n - 1)) as u64));
         for law in [CoulombLaw::InverseSquare, CoulombLaw::Softened] {
@@ -127,7 +107,7 @@ fn bench(c: &mut Criterion) {
     }
     let law = CoulombLaw::InverseSquare;
     for n in THREAD_SIZES {
-        let s = state(n);
+        let s = cloud(n);
         let mut g = c.benchmark_group(format!("coulomb-threads/N={n}"));
         g.throughput(Throughput::Elements((n * (n - 1)) as u64));
         let (simd, sym) = (Coulomb::new(law, Kernel::Simd), reserved(Coulomb::new(law, Kernel::Symmetric), n));
@@ -139,7 +119,7 @@ fn bench(c: &mut Criterion) {
     }
     for n in [2000, 5000, 20000] {
         let [x, y, z, q] = jetsde::jet::farfield::jet_helix(n);
-        let s = State { x, y, z, q, a: vec![] };
+        let s = Cloud { x, y, z, q, a: vec![] };
         let mut g = c.benchmark_group(format!("coulomb-farfield/N={n}"));
         g.throughput(Throughput::Elements((n * (n - 1)) as u64));
         time(&mut g, "direct".into(), &reserved(Coulomb::new(law, Kernel::Symmetric), n), &s, None);

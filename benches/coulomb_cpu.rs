@@ -12,41 +12,20 @@
 //!
 //! Run: `cargo bench --bench coulomb_cpu` (about a minute); `-- 150 500` restricts N.
 
+#[path = "common/cloud.rs"]
+mod cloud;
 #[path = "common/timing.rs"]
 mod timing;
 
 use std::hint::black_box;
 
-use jetsde::brownian::rng::KeyedRng;
+use cloud::cloud;
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel, SimdPath};
 use timing::cpu_ns;
-use rand_core::Rng;
 
 const SIZES: [usize; 4] = [150, 500, 2000, 5000];
 const REPEATS: usize = 15;
 
-struct State {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    q: Vec<f64>,
-    a: Vec<f64>,
-}
-
-/// The state of `benches/coulomb.rs` (same generator and seed).
-fn state(n: usize) -> State {
-    let mut rng = KeyedRng::new(0xC0u64 ^ n as u64);
-    let mut u = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-    let mut s = State { x: vec![], y: vec![], z: vec![], q: vec![], a: vec![] };
-    for _ in 0..n {
-        s.x.push(u());
-        s.y.push(u());
-        s.z.push(u());
-        s.q.push(0.5 + u());
-        s.a.push(0.01 + 0.1 * u());
-    }
-    s
-}
 
 fn main() {
     let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
@@ -54,7 +33,7 @@ fn main() {
     println!("best SIMD path: {:?}; ns per ordered pair, min CPU time over {REPEATS} samples", SimdPath::detect());
     for law in [CoulombLaw::InverseSquare, CoulombLaw::Softened] {
         for &n in &sizes {
-            let s = state(n);
+            let s = cloud(n);
             let mut ks: Vec<(String, Coulomb)> = vec![
                 ("scalar".into(), Coulomb::new(law, Kernel::Scalar)),
                 ("lanes".into(), Coulomb::new(law, Kernel::Lanes)),

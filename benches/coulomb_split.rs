@@ -12,12 +12,14 @@
 //!
 //! Run: `cargo bench --bench coulomb_split` (about a minute); `-- 100 150` restricts n.
 
+#[path = "common/cloud.rs"]
+mod cloud;
+
 use std::hint::black_box;
 use std::time::Instant;
 
-use jetsde::brownian::rng::KeyedRng;
+use cloud::{Cloud, cloud};
 use jetsde::jet::coulomb::{Coulomb, CoulombLaw, Kernel};
-use rand_core::Rng;
 
 const SIZES: [usize; 9] = [40, 60, 80, 100, 120, 148, 200, 300, 500];
 const SAMPLES: usize = 41;
@@ -28,15 +30,7 @@ fn main() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("2-thread pool");
     println!("n, serial min µs, split min µs, speed-up (min/min), serial median µs, split median µs, speed-up (median/median)");
     for n in sizes {
-        let mut rng = KeyedRng::new(0xC0u64 ^ n as u64);
-        let mut u = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        let (mut x, mut y, mut z, mut q) = (vec![], vec![], vec![], vec![]);
-        for _ in 0..n {
-            x.push(u());
-            y.push(u());
-            z.push(u());
-            q.push(0.5 + u());
-        }
+        let Cloud { x, y, z, q, .. } = cloud(n);
         let one = Coulomb::new(CoulombLaw::InverseSquare, Kernel::Symmetric).with_split_min(usize::MAX);
         let mut two = Coulomb::new(CoulombLaw::InverseSquare, Kernel::Symmetric).with_split_min(0);
         two.reserve(n);
