@@ -17,47 +17,23 @@ fn vmath(c: &mut Criterion) {
     let mut buf = vec![0.0; N];
     let mut g = c.benchmark_group("vmath");
     g.throughput(Throughput::Elements(N as u64));
-    // Each variant refills the buffer from its input first (a 1.3 KB copy, the same in all).
-    g.bench_function("ln/slice", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&lens);
-            ln_in_place(black_box(&mut buf));
-        })
-    });
-    g.bench_function("ln/slice-portable", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&lens);
-            ln_portable(black_box(&mut buf));
-        })
-    });
-    g.bench_function("ln/libm", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&lens);
-            for v in black_box(&mut buf).iter_mut() {
-                *v = v.ln();
-            }
-        })
-    });
-    g.bench_function("exp/slice", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&args);
-            exp_in_place(black_box(&mut buf));
-        })
-    });
-    g.bench_function("exp/slice-portable", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&args);
-            exp_portable(black_box(&mut buf));
-        })
-    });
-    g.bench_function("exp/libm", |b| {
-        b.iter(|| {
-            buf.copy_from_slice(&args);
-            for v in black_box(&mut buf).iter_mut() {
-                *v = v.exp();
-            }
-        })
-    });
+    let variants: [(&str, &[f64], fn(&mut [f64])); 6] = [
+        ("ln/slice", &lens, ln_in_place),
+        ("ln/slice-portable", &lens, ln_portable),
+        ("ln/libm", &lens, |x| x.iter_mut().for_each(|v| *v = v.ln())),
+        ("exp/slice", &args, exp_in_place),
+        ("exp/slice-portable", &args, exp_portable),
+        ("exp/libm", &args, |x| x.iter_mut().for_each(|v| *v = v.exp())),
+    ];
+    for (id, input, f) in variants {
+        // Each call refills the buffer from its input first (a 1.3 KB copy, the same in all).
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                buf.copy_from_slice(input);
+                f(black_box(&mut buf));
+            })
+        });
+    }
     g.finish();
 }
 
