@@ -887,39 +887,40 @@ impl JetModel {
             }
             crate::vmath::exp_in_place(&mut s.dmag[1..=n]);
         }
+        // Rows by block, and every per-bead array cut to its length, so the loop below indexes
+        // without bounds checks the compiler cannot remove.
+        let (out_r, rest) = out[..7 * n].split_at_mut(3 * n);
+        let (out_v, out_s) = rest.split_at_mut(3 * n);
+        let (xr, xv) = (&x[..3 * n], &x[3 * n..6 * n]);
+        let (frozen, mass) = (&self.beads.frozen[..n], &self.beads.mass[..n]);
+        let (fpos, tan, du, dmag) = (&s.fpos[..=n], &s.tan[..=n], &s.du[..=n], &s.dmag[..=n]);
         for k in 1..=n {
             let o = 3 * (k - 1);
-            let vk = Self::v(x, n, k);
-            if self.beads.frozen[k - 1] {
-                for i in 0..3 {
-                    out[o + i] = 0.0;
-                    out[3 * n + o + i] = 0.0;
-                }
-                out[6 * n + k - 1] = 0.0;
+            let vk = V3::new(xv[o], xv[o + 1], xv[o + 2]);
+            if frozen[k - 1] {
+                out_r[o..o + 3].fill(0.0);
+                out_v[o..o + 3].fill(0.0);
+                out_s[k - 1] = 0.0;
                 continue;
             }
-            for i in 0..3 {
-                out[o + i] = vk[i];
-            }
+            out_r[o..o + 3].copy_from_slice(vk.as_slice());
             if let Some(e) = self.stretch {
                 // Prescribed motion, no forces (module docs).
-                let acc = (Self::r(x, k) - r0) * (e * e);
-                for i in 0..3 {
-                    out[3 * n + o + i] = acc[i];
-                }
-                out[6 * n + k - 1] = 0.0;
+                let acc = (V3::new(xr[o], xr[o + 1], xr[o + 2]) - r0) * (e * e);
+                out_v[o..o + 3].copy_from_slice(acc.as_slice());
+                out_s[k - 1] = 0.0;
                 continue;
             }
-            let mk = self.beads.mass[k - 1];
-            let mut f = s.fpos[k];
+            let mk = mass[k - 1];
+            let mut f = fpos[k];
             if act.drag || act.lift {
-                let u = s.du[k];
+                let u = du[k];
                 if act.drag {
                     let mag = match self.conventions.drag {
-                        DragLaw::EvenLegacy => d.drag_coefficient * s.dmag[k],
-                        DragLaw::Odd => d.drag_coefficient * s.dmag[k] * u,
+                        DragLaw::EvenLegacy => d.drag_coefficient * dmag[k],
+                        DragLaw::Odd => d.drag_coefficient * dmag[k] * u,
                     };
-                    f -= s.tan[k] * mag;
+                    f -= tan[k] * mag;
                 }
                 if act.lift && k < n {
                     f -= s.kappa_c[k] * (rho_a * Self::mean_area(s, k) * lift_len(k) * u * u);
@@ -928,10 +929,8 @@ impl JetModel {
             // One division per bead, not one per component (the divider is shared with sqrt
             // and is the scarce unit of this loop on Zen 1).
             let acc = f * (1.0 / mk);
-            for i in 0..3 {
-                out[3 * n + o + i] = acc[i];
-            }
-            out[6 * n + k - 1] = 0.0;
+            out_v[o..o + 3].copy_from_slice(acc.as_slice());
+            out_s[k - 1] = 0.0;
         }
         // Stress rates after all accelerations: Kelvin–Voigt needs a_k and its upstream a_{k−1}
         // of this evaluation (frozen beads have a = 0 in `out`, the nozzle its prescribed a).
