@@ -794,16 +794,24 @@ impl JetModel {
         if self.stretch.is_some() {
             return act; // prescribed motion, no forces (module docs)
         }
+        // Per-bead arrays cut to their lengths first, so the loop indexes without bounds checks
+        // the compiler cannot remove.
+        let sigma = &x[6 * n..7 * n];
         let sig = |k: usize| {
-            let v = x[6 * n + k - 1];
+            let v = sigma[k - 1];
             if self.clip { v.max(0.0) } else { v }
         };
+        let (frozen, mass, charge) = (&self.beads.frozen[..n], &self.beads.mass[..n], &self.beads.charge[..n]);
+        let (tan, area, sarea, kappa_c) = (&s.tan[..=n], &s.area[..=n], &s.sarea[..=n], &s.kappa_c[..=n]);
+        // (The Coulomb buffers exist only with the Coulomb term.)
+        let (cfx, cfy, cfz) = if act.coulomb { (&s.fx[..n], &s.fy[..n], &s.fz[..n]) } else { (&[][..], &[][..], &[][..]) };
+        let fpos = &mut s.fpos[..=n];
         for k in 1..=n {
-            if self.beads.frozen[k - 1] {
+            if frozen[k - 1] {
                 continue;
             }
-            let mk = self.beads.mass[k - 1];
-            let qk = self.beads.charge[k - 1];
+            let mk = mass[k - 1];
+            let qk = charge[k - 1];
             let mut f = V3::zeros();
             if let Some(g) = act.gravity {
                 f.x += mk * g;
@@ -812,18 +820,20 @@ impl JetModel {
                 f.x += qk * e0;
             }
             if act.coulomb {
-                f += V3::new(s.fx[k - 1], s.fy[k - 1], s.fz[k - 1]) * COULOMB_K;
+                f += V3::new(cfx[k - 1], cfy[k - 1], cfz[k - 1]) * COULOMB_K;
             }
             if act.viscoelastic.is_some() {
-                f -= s.tan[k] * (s.area[k] * sig(k));
+                f -= tan[k] * (area[k] * sig(k));
                 if k < n {
-                    f += s.tan[k + 1] * (s.area[k + 1] * sig(k + 1));
+                    f += tan[k + 1] * (area[k + 1] * sig(k + 1));
                 }
             }
             if act.surface_tension && k < n {
-                f += s.kappa_c[k] * (m.surface_tension * Self::mean_area(s, k));
+                // Self::mean_area, on the cut slice.
+                let sm = sarea[k] + sarea[k + 1];
+                f += kappa_c[k] * (m.surface_tension * (0.25 * (sm * sm)));
             }
-            s.fpos[k] = f;
+            fpos[k] = f;
         }
         act
     }
