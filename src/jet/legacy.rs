@@ -167,15 +167,17 @@ impl Scheme<JetModel> for LegacyJetspin {
         let inv_2sh = 1.0 / (2.0 * sh);
         if self.shared {
             // Υ₊ into y, Υ₋ into ym: the same positions and stresses, velocities ± b√h.
-            for i in (0..rv).chain(sv..x.len()) {
-                let v = x[i] + h * self.f0[i];
-                self.y[i] = v;
-                self.ym[i] = v;
+            let len = x.len();
+            let (y, ym, f0, b) = (&mut self.y[..len], &mut self.ym[..len], &self.f0[..len], &self.b[..len]);
+            for i in (0..rv).chain(sv..len) {
+                let v = x[i] + h * f0[i];
+                y[i] = v;
+                ym[i] = v;
             }
             for i in rv..sv {
-                let v = x[i] + h * self.f0[i];
-                self.y[i] = v + self.b[i] * sh;
-                self.ym[i] = v + -self.b[i] * sh;
+                let v = x[i] + h * f0[i];
+                y[i] = v + b[i] * sh;
+                ym[i] = v + -b[i] * sh;
             }
             if self.noisy {
                 model.drift_pair(t + h, &self.y, &self.ym, &mut self.ap, &mut self.am, self.mts.as_mut());
@@ -205,21 +207,23 @@ impl Scheme<JetModel> for LegacyJetspin {
         // Velocities, then positions by the trapezoid with the new velocity; dw/dz column j
         // drives row 3n + j. Frozen beads keep their state (their stored velocity is the
         // impact velocity, which must not move them).
+        // (Slices cut to their lengths first: no bounds checks in the loop.)
+        let (xr, rest) = x[..sv].split_at_mut(rv);
+        let xv = &mut rest[..rv];
+        let (b, ap, am, f0) = (&self.b[rv..sv], &self.ap[rv..sv], &self.am[rv..sv], &self.f0[rv..sv]);
+        let noise = if dw.is_empty() { None } else { Some((&dw[..rv], &dz[..rv])) };
+        let frozen = &model.beads.frozen[..n];
         for k in 0..n {
-            if model.beads.frozen[k] {
+            if frozen[k] {
                 continue;
             }
             for c in 0..3 {
                 let j = 3 * k + c;
-                let i = rv + j;
-                let (w, z) = if dw.is_empty() { (0.0, 0.0) } else { (dw[j], dz[j]) };
-                let vn = x[i];
-                let vnew = vn
-                    + self.b[i] * w
-                    + (self.ap[i] - self.am[i]) * z * inv_2sh
-                    + 0.25 * h * (self.ap[i] + 2.0 * self.f0[i] + self.am[i]);
-                x[j] += 0.5 * h * (vn + vnew);
-                x[i] = vnew;
+                let (w, z) = noise.map_or((0.0, 0.0), |(dw, dz)| (dw[j], dz[j]));
+                let vn = xv[j];
+                let vnew = vn + b[j] * w + (ap[j] - am[j]) * z * inv_2sh + 0.25 * h * (ap[j] + 2.0 * f0[j] + am[j]);
+                xr[j] += 0.5 * h * (vn + vnew);
+                xv[j] = vnew;
             }
         }
         // Stress: Heun with the new geometry and the Euler-predicted stress.
