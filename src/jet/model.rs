@@ -710,21 +710,29 @@ impl JetModel {
         // inverse-square Coulomb sum, which needs no radii) skips it.
         let geometry = self.needs_geometry();
         let drag = self.terms.drag;
-        for k in (1..=n).filter(|_| geometry) {
-            let rp = if k == 1 { r0 } else { Self::r(x, k - 1) };
-            let e = Self::r(x, k) - rp;
-            let l = e.norm();
-            // One division per segment (nalgebra's `e / l` divides each component).
-            let il = 1.0 / l;
-            s.len[k] = l;
-            s.ilen[k] = il;
-            if drag {
-                s.lnlen[k] = l; // its logarithm below, for the whole slice at once
+        if geometry {
+            // (Slices cut to their lengths first: no bounds checks in the loop.)
+            let xr = &x[..3 * n];
+            let pos = |k: usize| V3::new(xr[3 * (k - 1)], xr[3 * (k - 1) + 1], xr[3 * (k - 1) + 2]);
+            let vol = &self.beads.volume[..n];
+            let (len, ilen, lnlen) = (&mut s.len[..=n], &mut s.ilen[..=n], &mut s.lnlen[..=n]);
+            let (tan, area, sarea) = (&mut s.tan[..=n], &mut s.area[..=n], &mut s.sarea[..=n]);
+            for k in 1..=n {
+                let rp = if k == 1 { r0 } else { pos(k - 1) };
+                let e = pos(k) - rp;
+                let l = e.norm();
+                // One division per segment (nalgebra's `e / l` divides each component).
+                let il = 1.0 / l;
+                len[k] = l;
+                ilen[k] = il;
+                if drag {
+                    lnlen[k] = l; // its logarithm below, for the whole slice at once
+                }
+                tan[k] = e * il;
+                let a = vol[k - 1] * il;
+                area[k] = a;
+                sarea[k] = a.sqrt();
             }
-            s.tan[k] = e * il;
-            let area = self.beads.volume[k - 1] * il;
-            s.area[k] = area;
-            s.sarea[k] = area.sqrt();
         }
         if geometry && drag {
             crate::vmath::ln_in_place(&mut s.lnlen[1..=n]);
@@ -861,10 +869,13 @@ impl JetModel {
         let r0 = self.nozzle.position(t);
         let v0 = self.nozzle.velocity(t);
         // l̇ of segments 1..=N: only the stress rates read it.
+        let xv = &x[3 * n..6 * n];
+        let vel = |k: usize| V3::new(xv[3 * (k - 1)], xv[3 * (k - 1) + 1], xv[3 * (k - 1) + 2]);
         if self.terms.viscoelastic.is_some() {
+            let (ldot, tan) = (&mut s.ldot[..=n], &s.tan[..=n]);
             for k in 1..=n {
-                let vp = if k == 1 { v0 } else { Self::v(x, n, k - 1) };
-                s.ldot[k] = (Self::v(x, n, k) - vp).dot(&s.tan[k]);
+                let vp = if k == 1 { v0 } else { vel(k - 1) };
+                ldot[k] = (vel(k) - vp).dot(&tan[k]);
             }
         }
         let (uflow, rho_a) = self.air.map_or((0.0, 0.0), |a| (a.velocity, a.density));
@@ -879,8 +890,9 @@ impl JetModel {
         // u = 0 gives ln 0 = −∞ and exp(−∞) = 0, as powf(0, p) does; l > 0 for a live
         // segment. Frozen beads get values too (their tangents are set), unread.
         if act.drag || act.lift {
+            let (du, tan) = (&mut s.du[..=n], &s.tan[..=n]);
             for k in 1..=n {
-                s.du[k] = (Self::v(x, n, k) - V3::new(uflow, 0.0, 0.0)).dot(&s.tan[k]);
+                du[k] = (vel(k) - V3::new(uflow, 0.0, 0.0)).dot(&tan[k]);
             }
         }
         if act.drag {
@@ -888,14 +900,15 @@ impl JetModel {
                 DragLaw::EvenLegacy => 1.19,
                 DragLaw::Odd => 0.19,
             };
-            for k in 1..=n {
-                s.dmag[k] = s.du[k].abs();
+            let dmag = &mut s.dmag[1..=n];
+            for (m, u) in dmag.iter_mut().zip(&s.du[1..=n]) {
+                *m = u.abs();
             }
-            crate::vmath::ln_in_place(&mut s.dmag[1..=n]);
-            for k in 1..=n {
-                s.dmag[k] = 0.905 * s.lnlen[k] + p * s.dmag[k];
+            crate::vmath::ln_in_place(dmag);
+            for (m, ll) in dmag.iter_mut().zip(&s.lnlen[1..=n]) {
+                *m = 0.905 * ll + p * *m;
             }
-            crate::vmath::exp_in_place(&mut s.dmag[1..=n]);
+            crate::vmath::exp_in_place(dmag);
         }
         // Rows by block, and every per-bead array cut to its length, so the loop below indexes
         // without bounds checks the compiler cannot remove.
