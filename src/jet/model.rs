@@ -232,6 +232,23 @@ struct Scratch {
     fz: Vec<f64>,
 }
 
+impl Scratch {
+    /// Grow the per-segment arrays to `len` entries (never shrink: a later growth back would
+    /// allocate inside a step).
+    fn grow_segments(&mut self, len: usize) {
+        for v in [&mut self.len, &mut self.ilen, &mut self.lnlen, &mut self.du, &mut self.dmag, &mut self.ldot, &mut self.area, &mut self.sarea] {
+            if v.len() < len {
+                v.resize(len, 0.0);
+            }
+        }
+        for v in [&mut self.tan, &mut self.kappa_c, &mut self.fpos] {
+            if v.len() < len {
+                v.resize(len, V3::zeros());
+            }
+        }
+    }
+}
+
 /// The electrospinning jet.
 #[derive(Debug)]
 pub struct JetModel {
@@ -470,14 +487,7 @@ impl JetModel {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ilen, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
-            grow(v, n + 2);
-        }
-        for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
-            if v.len() < n + 2 {
-                v.resize(n + 2, V3::zeros());
-            }
-        }
+        s.grow_segments(n + 2);
         if coulomb {
             for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
                 grow(v, n + 2);
@@ -689,19 +699,12 @@ impl JetModel {
     fn position_part(&self, t: f64, x: &[f64], mask: TermMask, s: &mut Scratch, mts: Option<(&mut MtsState, Stage)>) -> Terms {
         let n = self.n();
         // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
+        s.grow_segments(n + 2);
         let resize = |v: &mut Vec<f64>, len: usize| {
             if v.len() < len {
                 v.resize(len, 0.0);
             }
         };
-        for v in [&mut s.len, &mut s.ilen, &mut s.lnlen, &mut s.du, &mut s.dmag, &mut s.ldot, &mut s.area, &mut s.sarea] {
-            resize(v, n + 2);
-        }
-        for v in [&mut s.tan, &mut s.kappa_c, &mut s.fpos] {
-            if v.len() < n + 2 {
-                v.resize(n + 2, V3::zeros());
-            }
-        }
         let m = &self.material;
         let d = &self.derived;
         let r0 = self.nozzle.position(t);
@@ -713,13 +716,12 @@ impl JetModel {
         if geometry {
             // (Slices cut to their lengths first: no bounds checks in the loop.)
             let xr = &x[..3 * n];
-            let pos = |k: usize| V3::new(xr[3 * (k - 1)], xr[3 * (k - 1) + 1], xr[3 * (k - 1) + 2]);
             let vol = &self.beads.volume[..n];
             let (len, ilen, lnlen) = (&mut s.len[..=n], &mut s.ilen[..=n], &mut s.lnlen[..=n]);
             let (tan, area, sarea) = (&mut s.tan[..=n], &mut s.area[..=n], &mut s.sarea[..=n]);
             for k in 1..=n {
-                let rp = if k == 1 { r0 } else { pos(k - 1) };
-                let e = pos(k) - rp;
+                let rp = if k == 1 { r0 } else { Self::r(xr, k - 1) };
+                let e = Self::r(xr, k) - rp;
                 let l = e.norm();
                 // One division per segment (nalgebra's `e / l` divides each component).
                 let il = 1.0 / l;
@@ -837,9 +839,7 @@ impl JetModel {
                 }
             }
             if act.surface_tension && k < n {
-                // Self::mean_area, on the cut slice.
-                let sm = sarea[k] + sarea[k + 1];
-                f += kappa_c[k] * (m.surface_tension * (0.25 * (sm * sm)));
+                f += kappa_c[k] * (m.surface_tension * Self::mean_area(sarea, k));
             }
             fpos[k] = f;
         }
@@ -854,8 +854,8 @@ impl JetModel {
 
     /// Mean cross-section `S_k = (√A_k + √A_{k+1})²/4` of bead `k < N`.
     #[inline]
-    fn mean_area(s: &Scratch, k: usize) -> f64 {
-        let sm = s.sarea[k] + s.sarea[k + 1];
+    fn mean_area(sarea: &[f64], k: usize) -> f64 {
+        let sm = sarea[k] + sarea[k + 1];
         0.25 * (sm * sm)
     }
 
@@ -870,7 +870,8 @@ impl JetModel {
         let v0 = self.nozzle.velocity(t);
         // l̇ of segments 1..=N: only the stress rates read it.
         let xv = &x[3 * n..6 * n];
-        let vel = |k: usize| V3::new(xv[3 * (k - 1)], xv[3 * (k - 1) + 1], xv[3 * (k - 1) + 2]);
+        // v_k from the velocity block cut to its length (laid out as the positions).
+        let vel = |k: usize| Self::r(xv, k);
         if self.terms.viscoelastic.is_some() {
             let (ldot, tan) = (&mut s.ldot[..=n], &s.tan[..=n]);
             for k in 1..=n {
@@ -914,12 +915,12 @@ impl JetModel {
         // without bounds checks the compiler cannot remove.
         let (out_r, rest) = out[..7 * n].split_at_mut(3 * n);
         let (out_v, out_s) = rest.split_at_mut(3 * n);
-        let (xr, xv) = (&x[..3 * n], &x[3 * n..6 * n]);
+        let xr = &x[..3 * n];
         let (frozen, mass) = (&self.beads.frozen[..n], &self.beads.mass[..n]);
         let (fpos, tan, du, dmag) = (&s.fpos[..=n], &s.tan[..=n], &s.du[..=n], &s.dmag[..=n]);
         for k in 1..=n {
             let o = 3 * (k - 1);
-            let vk = V3::new(xv[o], xv[o + 1], xv[o + 2]);
+            let vk = vel(k);
             if frozen[k - 1] {
                 out_r[o..o + 3].fill(0.0);
                 out_v[o..o + 3].fill(0.0);
@@ -929,7 +930,7 @@ impl JetModel {
             out_r[o..o + 3].copy_from_slice(vk.as_slice());
             if let Some(e) = self.stretch {
                 // Prescribed motion, no forces (module docs).
-                let acc = (V3::new(xr[o], xr[o + 1], xr[o + 2]) - r0) * (e * e);
+                let acc = (Self::r(xr, k) - r0) * (e * e);
                 out_v[o..o + 3].copy_from_slice(acc.as_slice());
                 out_s[k - 1] = 0.0;
                 continue;
@@ -946,7 +947,7 @@ impl JetModel {
                     f -= tan[k] * mag;
                 }
                 if act.lift && k < n {
-                    f -= s.kappa_c[k] * (rho_a * Self::mean_area(s, k) * lift_len(k) * u * u);
+                    f -= s.kappa_c[k] * (rho_a * Self::mean_area(&s.sarea, k) * lift_len(k) * u * u);
                 }
             }
             // One division per bead, not one per component (the divider is shared with sqrt
