@@ -97,17 +97,18 @@
 //! | Simd, AVX2+FMA path | 2.29 | 2.12 | 2.12 | 2.13 | 2.39 | 2.18 | 2.14 | 2.13 |
 //! | SymmetricLanes (SSE2) | 2.61 | 2.30 | 2.23 | 2.21 | 2.99 | 2.64 | 2.56 | 2.54 |
 //! | **Symmetric, AVX2+FMA path** | **1.74** | **1.57** | **1.51** | **1.49** | **1.94** | **1.80** | **1.78** | **1.77** |
-//! | Simd, AVX2 rsqrt path | 2.59 | 2.34 | 2.28 | 2.26 | 3.74 | 3.49 | 3.42 | 3.40 |
-//! | **Symmetric, AVX2 rsqrt path** | **1.67** | **1.46** | **1.38** | **1.37** | 2.27 | 2.03 | 1.96 | 1.94 |
+//! | Simd, AVX2 rsqrt path | 2.33 | 2.13 | 2.09 | 2.07 | 3.45 | 3.17 | 3.08 | 3.06 |
+//! | **Symmetric, AVX2 rsqrt path** | **1.54** | **1.34** | **1.29** | **1.27** | 2.16 | 1.97 | 1.92 | 1.91 |
 //! | Simd / Symmetric, AVX-512 paths | not measured: no AVX-512 on this host | | | | | | | |
 //!
 //! (The two rsqrt rows: `cargo bench --bench coulomb_cpu`, per-thread CPU time, min of 15
-//! interleaved samples, load average ≈ 5; the sqrt + div rows of that run agreed with the
-//! table's within 1 %.) So for 1/R² the rsqrt form is 0.91–0.95 of the sqrt + div time of the
-//! symmetric kernel, and `Coulomb::new` uses it there; for the softened law (which keeps a
-//! division) and for full rows it is slower, and they keep sqrt + div. Zen 1 runs each 256-bit
-//! multiply or FMA on both of its two 128-bit pipes, so the ≈ 15 multiplies/FMAs per vector
-//! that replace the divider cost about as much as the divider did.
+//! interleaved samples, at `3421777`, benches/README.md "seventh pass"; the sqrt + div rows of
+//! that run agreed with the table's within 1 %.) So for 1/R² the rsqrt form is 0.85–0.88 of the
+//! sqrt + div time of the symmetric kernel, and `Coulomb::new` uses it there; for the softened
+//! law (which keeps a division) it is slower, and it keeps sqrt + div, as do full rows (not the
+//! jet's kernel). The rsqrt loop is bound by Zen 1's out-of-order window (its ≈ 80-cycle chain
+//! from `r²` to the weight against a 192-entry reorder buffer), so its speed follows its
+//! instruction count rather than its multiplies.
 //!
 //! So the symmetric AVX2 kernel takes 0.70–0.76 of the full-row time for 1/R² and 0.81–0.83
 //! for the softened law (2 × 1.49 … 2 × 1.94 = 3.0 to 3.9 ns per evaluated pair), not the ideal
@@ -1448,7 +1449,9 @@ mod x86 {
     /// ≈ the same, as it spills registers; `t = w d` with adds instead of FMAs 3.0; an f32
     /// `sqrtps` seed with a Heron step folded into the one division 3.45; one division shared by
     /// two vectors 4.0. Zen 1's divider does not overlap well with the extra FMAs this loop has
-    /// over the full row (11 multiply/FMA per vector against 7).
+    /// over the full row (11 multiply/FMA per vector against 7). With `RS` (the rsqrt weights),
+    /// tried again: two rows per `j` vector 1.40 against 1.28 ns per ordered pair, the
+    /// differences reloaded instead of kept 1.35–1.60 (benches/README.md, seventh pass).
     #[target_feature(enable = "avx2,fma")]
     unsafe fn sym256<const M: u8, const RS: bool>(b: Beads<'_>, lo: usize, hi: usize, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]) {
         let n = b.x.len();
