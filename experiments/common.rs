@@ -130,7 +130,7 @@ pub fn load_checked<T: DeserializeOwned, P>(
     Ok((cfg, plan))
 }
 
-/// Turn a TOML error into "file: [table] line N `key = value`: message".
+/// Turn a TOML error into "file: \[table\] line N `key = value`: message".
 fn locate(path: &Path, text: &str, e: &toml::de::Error) -> anyhow::Error {
     let msg = e.message().trim().to_string();
     let Some(span) = e.span() else {

@@ -5,7 +5,7 @@
 //! ([`AdditiveNoise`], [`DiagonalNoise`], [`MilsteinCorrection`]), so an impossible pairing
 //! does not compile. When names arrive at run time (CLI, scene files), each diffusion type
 //! builds the schemes it supports by name ([`Diffusion::build_scheme`]) and answers
-//! [`Error::Incompatible`] for the rest. The capability lives on the diffusion type rather
+//! [`Error::Incompatible`](crate::Error::Incompatible) for the rest. The capability lives on the diffusion type rather
 //! than on the model because two model impls differing only in an associated type conflict
 //! (E0119).
 

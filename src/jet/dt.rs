@@ -16,8 +16,8 @@
 //!
 //! # Reference
 //! The reference is a fixed step `h_ref` of a stated scheme (by default the scheme under test,
-//! at the finest ladder step divided by [`JetDtConfig::reference_factor`]). Its own error is
-//! estimated on the first [`JetDtConfig::reference_check_paths`] paths by the
+//! at [`JetRuns::reference_dt`], by default the finest ladder step / 4). Its own error is
+//! estimated on the first [`JetRuns::reference_check_paths`] paths by the
 //! reference-of-reference difference `|q(h_ref) − q(h_ref/2)|/|q(h_ref/2)|`, which must be
 //! below a tenth of the tolerance (a note otherwise).
 //!

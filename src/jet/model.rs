@@ -1051,7 +1051,7 @@ pub fn drag_flow_speed(u0: f64, gamma: f64, s: f64, law: DragLaw) -> f64 {
 ///
 /// * **B** (`conservative`): the accelerations of gravity, field, Coulomb, viscoelastic stress
 ///   and surface tension — everything but drag and lift, which are the only `v`-dependent
-///   forces — from the model's own drift ([`JetModel::drift_with`]); zero in the position and
+///   forces — from the model's own drift (`JetModel::drift_with`); zero in the position and
 ///   stress rows.
 /// * **A** (`advect`): `r_k += s v_k` for free beads, the nozzle point moved to `t + s`; then
 ///   every free element's stress by [`maxwell_exponential`] with `Δε_k = ln(l_k^{new}/l_k^{old})`,

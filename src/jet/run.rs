@@ -866,7 +866,7 @@ pub fn run_guarded(scene: &Scene, cfg: &RunConfig, check: &mut StepCheck<'_>) ->
 }
 
 /// Beads from which a fixed-step run on more than one thread draws the next step's Brownian
-/// increments ([`NoiseAhead`]) beside the current step. A draw costs ≈ 15 ns per Wiener
+/// increments (`NoiseAhead`) beside the current step. A draw costs ≈ 15 ns per Wiener
 /// component (3 per bead; `GridPath`), the join ≈ 1 µs: from 32 beads the draw is worth
 /// moving off the step's thread.
 pub const NOISE_AHEAD_MIN: usize = 32;
@@ -875,7 +875,7 @@ pub const NOISE_AHEAD_MIN: usize = 32;
 /// (path, t1, t2, dw_next, dz_next)`, the path's increments over the next step `[t1, t2]` are
 /// drawn into `dw_next`, `dz_next` beside it (`rayon::join`: on a second worker if one is free,
 /// else in turn). Returns whether that draw succeeded (`false` without `next`). What a
-/// fixed-step run does per step ([`NoiseAhead`]); public for the benches.
+/// fixed-step run does per step (`NoiseAhead`); public for the benches.
 #[allow(clippy::type_complexity, clippy::too_many_arguments)]
 pub fn step_drawing_ahead(
     sch: &mut dyn Scheme<JetModel>,
