@@ -217,8 +217,11 @@ pub const SYM_SPLIT_MIN: usize = 100;
 const SYM_BUF_PER_BEAD: usize = 3 * (SYM_BLOCKS - 1);
 
 /// Cost of one row beyond its pairs, in pair evaluations (horizontal sums, the part-empty tail
-/// vector, loop set-up), for balancing the blocks.
-const SYM_ROW_COST: f64 = 10.0;
+/// vector, loop set-up), for balancing the blocks. Re-tuned after the rsqrt loop got faster
+/// per pair (`benches/coulomb_split.rs`, three interleaved rounds, split/serial min/min at
+/// n = 100 / 148 / 200 / 300): 10 gave 1.46–1.48 / 1.54–1.64 / 1.69–1.71 / 1.79–1.81, 24 gave
+/// 1.49–1.57 / 1.63–1.68 / 1.75–1.76 / 1.84–1.85, 32 about the same as 24, 48 worse again.
+const SYM_ROW_COST: f64 = 24.0;
 
 /// Which Coulomb law (model.md §5 row 6): the scene's convention type, re-exported.
 pub use super::params::CoulombLaw;
