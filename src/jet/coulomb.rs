@@ -161,7 +161,7 @@
 //! against 35 µs for full rows on two threads, 39 µs serial). A later measurement on free cores
 //! gave 1.5× at 100 (see [`SYM_SPLIT_MIN`]): hence `SYM_SPLIT_MIN` = 100, the jet's threshold
 //! for `forces_par` too. With the faster rsqrt loop and the row cost re-tuned
-//! ([`SYM_ROW_COST`]), free cores give 1.53× at 100, 1.70× at 148, 1.79× at 200, 1.87× at 300,
+//! (`SYM_ROW_COST`), free cores give 1.53× at 100, 1.70× at 148, 1.79× at 200, 1.87× at 300,
 //! 1.92× at 500, 1.98× at 2000 (benches/README.md, seventh pass). Four blocks instead of two
 //! measured the same. While
 //! another tenant keeps a core busy the second thread only adds its wake-up: median 0.8× at
