@@ -1477,7 +1477,7 @@ mod x86 {
                 let mut t = 0;
                 // The rsqrt form declines (and touches nothing) when a lane is out of range.
                 while RS && t + 4 * RS_U <= m {
-                    if !sym_pairs256_rs::<M, RS_U>(&p, t, ri, &mut acc) {
+                    if !sym_pairs256_rs::<M, RS_U>(&p, t, ri, None, &mut acc) {
                         for k in 0..RS_U {
                             sym_pairs256::<M, false>(&p, t + 4 * k, _mm256_set1_epi64x(-1), ri, &mut acc);
                         }
@@ -1485,10 +1485,21 @@ mod x86 {
                     t += 4 * RS_U;
                 }
                 while t + 4 <= m {
-                    if !RS || !sym_pairs256_rs::<M, 1>(&p, t, ri, &mut acc) {
+                    if !RS || !sym_pairs256_rs::<M, 1>(&p, t, ri, None, &mut acc) {
                         sym_pairs256::<M, false>(&p, t, _mm256_set1_epi64x(-1), ri, &mut acc);
                     }
                     t += 4;
+                }
+                // The last 1–3 pairs: by the rsqrt route as the full vector that ends the row,
+                // its first lanes (pairs already summed) weighted 0, which leaves their sums
+                // exactly as they were (0·d = 0 for the finite d the route accepts). Zen 1's
+                // masked store is microcoded: the masked exact tail cost 0.13 ns per ordered
+                // pair at N = 150 (8 %). Rows shorter than a vector keep the masked tail.
+                if RS && t < m && m >= 4 {
+                    let keep = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_setr_epi64x(0, 1, 2, 3), _mm256_set1_epi64x((3 - (m - t)) as i64)));
+                    if sym_pairs256_rs::<M, 1>(&p, m - 4, ri, Some(keep), &mut acc) {
+                        t = m;
+                    }
                 }
                 if t < m {
                     sym_pairs256::<M, true>(&p, t, first_lanes256(m - t), ri, &mut acc);
@@ -1625,7 +1636,7 @@ mod x86 {
     /// `t + 4U ≤ n − i − 1` for the row of `p`.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn sym_pairs256_rs<const M: u8, const U: usize>(p: &RowPtrs, t: usize, ri: [__m256d; 5], acc: &mut [__m256d; 3]) -> bool {
+    unsafe fn sym_pairs256_rs<const M: u8, const U: usize>(p: &RowPtrs, t: usize, ri: [__m256d; 5], keep: Option<__m256d>, acc: &mut [__m256d; 3]) -> bool {
         // SAFETY: [t, t+4U) is in the row (caller); unaligned full loads and stores.
         unsafe {
             let ld = |s: *const f64, k: usize| _mm256_loadu_pd(s.add(t + 4 * k));
@@ -1633,7 +1644,10 @@ mod x86 {
                 std::array::from_fn(|k| [_mm256_sub_pd(ri[0], ld(p.x, k)), _mm256_sub_pd(ri[1], ld(p.y, k)), _mm256_sub_pd(ri[2], ld(p.z, k))]);
             let r2 = d.map(|d| _mm256_fmadd_pd(d[2], d[2], _mm256_fmadd_pd(d[1], d[1], _mm256_mul_pd(d[0], d[0]))));
             let qq = std::array::from_fn(|k| _mm256_mul_pd(ri[4], ld(p.q, k)));
-            let Some(w) = rs_weight::<M, U>(r2, qq, [ri[3]; U]) else { return false };
+            let Some(mut w) = rs_weight::<M, U>(r2, qq, [ri[3]; U]) else { return false };
+            if let Some(keep) = keep {
+                w = w.map(|w| _mm256_and_pd(w, keep));
+            }
             for k in 0..U {
                 for c in 0..3 {
                     acc[c] = _mm256_fmadd_pd(w[k], d[k][c], acc[c]);
