@@ -98,12 +98,12 @@
 //! | SymmetricLanes (SSE2) | 2.61 | 2.30 | 2.23 | 2.21 | 2.99 | 2.64 | 2.56 | 2.54 |
 //! | **Symmetric, AVX2+FMA path** | **1.74** | **1.57** | **1.51** | **1.49** | **1.94** | **1.80** | **1.78** | **1.77** |
 //! | Simd, AVX2 rsqrt path | 2.33 | 2.13 | 2.09 | 2.07 | 3.45 | 3.17 | 3.08 | 3.06 |
-//! | **Symmetric, AVX2 rsqrt path** | **1.54** | **1.34** | **1.29** | **1.27** | 2.16 | 1.97 | 1.92 | 1.91 |
+//! | **Symmetric, AVX2 rsqrt path** | **1.49** | **1.32** | **1.27** | **1.26** | 2.17 | 2.01 | 1.96 | 1.93 |
 //! | Simd / Symmetric, AVX-512 paths | not measured: no AVX-512 on this host | | | | | | | |
 //!
 //! (The two rsqrt rows: `cargo bench --bench coulomb_cpu`, per-thread CPU time, min of 15
-//! interleaved samples, at `3421777`, benches/README.md "seventh pass"; the sqrt + div rows of
-//! that run agreed with the table's within 1 %.) So for 1/R² the rsqrt form is 0.85–0.88 of the
+//! interleaved samples, after the tail change of benches/README.md "seventh pass"; the sqrt + div
+//! rows of that run agreed with the table's within 1 %.) So for 1/R² the rsqrt form is 0.83–0.85 of the
 //! sqrt + div time of the symmetric kernel, and `Coulomb::new` uses it there; for the softened
 //! law (which keeps a division) it is slower, and it keeps sqrt + div, as do full rows (not the
 //! jet's kernel). The rsqrt loop is bound by Zen 1's out-of-order window (its ≈ 80-cycle chain
