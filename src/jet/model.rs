@@ -232,19 +232,29 @@ struct Scratch {
     fz: Vec<f64>,
 }
 
+/// Grow `v` to `len` entries of `fill` (never shrink: a later growth back would allocate
+/// inside a step).
+fn grow_to<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    if v.len() < len {
+        v.resize(len, fill);
+    }
+}
+
 impl Scratch {
-    /// Grow the per-segment arrays to `len` entries (never shrink: a later growth back would
-    /// allocate inside a step).
+    /// Grow the per-segment arrays to `len` entries.
     fn grow_segments(&mut self, len: usize) {
         for v in [&mut self.len, &mut self.ilen, &mut self.lnlen, &mut self.du, &mut self.dmag, &mut self.ldot, &mut self.area, &mut self.sarea] {
-            if v.len() < len {
-                v.resize(len, 0.0);
-            }
+            grow_to(v, len, 0.0);
         }
         for v in [&mut self.tan, &mut self.kappa_c, &mut self.fpos] {
-            if v.len() < len {
-                v.resize(len, V3::zeros());
-            }
+            grow_to(v, len, V3::zeros());
+        }
+    }
+
+    /// Grow the Coulomb point and force buffers to `len` points.
+    fn grow_coulomb(&mut self, len: usize) {
+        for v in [&mut self.cx, &mut self.cy, &mut self.cz, &mut self.cq, &mut self.ca, &mut self.fx, &mut self.fy, &mut self.fz] {
+            grow_to(v, len, 0.0);
         }
     }
 }
@@ -482,25 +492,18 @@ impl JetModel {
         let kv = self.terms.viscoelastic == Some(StressModel::KelvinVoigt);
         let coulomb = self.terms.coulomb;
         let s = self.scratch.get_mut().unwrap_or_else(|p| p.into_inner());
-        let grow = |v: &mut Vec<f64>, len: usize| {
-            if v.len() < len {
-                v.resize(len, 0.0);
-            }
-        };
         s.grow_segments(n + 2);
         if coulomb {
-            for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
-                grow(v, n + 2);
-            }
+            s.grow_coulomb(n + 2);
             // The symmetric kernel's per-block force buffers, for the same n + 2 points.
             self.coulomb.reserve(n + 2);
         }
         if kv {
             let b = self.kv_drift.get_mut().unwrap_or_else(|p| p.into_inner());
-            grow(b, 7 * n);
+            grow_to(b, 7 * n, 0.0);
         }
         if self.terms.lift {
-            grow(self.split.get_mut().unwrap_or_else(|p| p.into_inner()), 14 * n);
+            grow_to(self.split.get_mut().unwrap_or_else(|p| p.into_inner()), 14 * n, 0.0);
         }
     }
 
@@ -622,9 +625,7 @@ impl JetModel {
         let n = self.n();
         if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) {
             let mut buf = self.kv_drift.lock().unwrap_or_else(|p| p.into_inner());
-            if buf.len() < 7 * n {
-                buf.resize(7 * n, 0.0); // only if the bead set grew without rebuild_noise
-            }
+            grow_to(&mut buf, 7 * n, 0.0); // only grows if the bead set grew without rebuild_noise
             self.drift(t, x, &mut buf[..7 * n]);
             out[..n].copy_from_slice(&buf[6 * n..7 * n]);
             return;
@@ -700,11 +701,6 @@ impl JetModel {
         let n = self.n();
         // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
         s.grow_segments(n + 2);
-        let resize = |v: &mut Vec<f64>, len: usize| {
-            if v.len() < len {
-                v.resize(len, 0.0);
-            }
-        };
         let m = &self.material;
         let d = &self.derived;
         let r0 = self.nozzle.position(t);
@@ -752,9 +748,7 @@ impl JetModel {
         // Coulomb: beads 1..N, the nozzle point, and the pending bead.
         if act.coulomb {
             let np = n + 1 + self.pending.is_some() as usize;
-            for v in [&mut s.cx, &mut s.cy, &mut s.cz, &mut s.cq, &mut s.ca, &mut s.fx, &mut s.fy, &mut s.fz] {
-                resize(v, np);
-            }
+            s.grow_coulomb(np);
             // Upstream-first order (nozzle, pending, 1..N) so that min index = upstream member.
             let put = |i: usize, p: V3, q: f64, a: f64, s: &mut Scratch| {
                 s.cx[i] = p.x;
@@ -1198,9 +1192,7 @@ impl JetModel {
         let n = self.n();
         let d = 7 * n;
         let mut buf = self.split.lock().unwrap_or_else(|p| p.into_inner());
-        if buf.len() < 2 * d {
-            buf.resize(2 * d, 0.0); // only if the bead set grew without rebuild_noise
-        }
+        grow_to(&mut buf, 2 * d, 0.0); // only grows if the bead set grew without rebuild_noise
         let (xh, a) = buf.split_at_mut(d);
         let a = &mut a[..d];
         self.drift_with(t, x, a, TermMask::LIFT);
