@@ -56,6 +56,36 @@ pub trait StepController: Send {
 
     /// The first step computed by the solve loop with [`initial_step`].
     fn set_initial_step(&mut self, _h: f64) {}
+
+    /// The step length the scheme is given for the step `[t, t_next]` this controller
+    /// proposed (not shortened by the loop): `t_next − t` by default. A lattice controller
+    /// ([`ConstantStep::lattice`]) gives its `h` exactly, as JETSPIN does (`t_n = n·Δt`, every
+    /// step of length `Δt`), where `t_next − t` differs from `h` in the last bits.
+    fn step_length(&self, t: f64, t_next: f64) -> f64 {
+        t_next - t
+    }
+
+    /// The number of steps of a lattice controller ([`ConstantStep::lattice`]) from `t0` to
+    /// `t_end`: `round((t_end − t0)/h)`, JETSPIN's step count. The loop then takes exactly
+    /// that many steps on the lattice, never shortened by the end or an output time (an
+    /// observer samples at lattice points). `None` (the default): steps end at `t_end` exactly.
+    fn lattice_steps(&self, _t0: f64, _t_end: f64) -> Option<u64> {
+        None
+    }
+
+    /// The end of the step from `t` that [`propose`](Self::propose) would give, without
+    /// changing the controller, if it is known in advance (fixed steps). The loop uses it to
+    /// prefetch the next step's increments ([`crate::brownian::Prefetch`]). `None` by default.
+    fn peek(&self, _t: f64) -> Option<f64> {
+        None
+    }
+
+    /// The state's dimension changed to `dim` at `t` (an event resized it). An error-norm
+    /// controller rebuilds its norm for the new layout and forgets its error memory; the
+    /// step size carries over. Nothing by default.
+    fn resize(&mut self, _t: f64, _dim: usize) -> Result<(), Error> {
+        Ok(())
+    }
 }
 
 /// Fixed step `h`. Step ends are computed as `t0 + n·h` from the step index, not by
@@ -64,12 +94,23 @@ pub trait StepController: Send {
 pub struct ConstantStep {
     h: f64,
     t0: f64,
+    lattice: bool,
 }
 
 impl ConstantStep {
-    /// Fixed step `h > 0`.
+    /// Fixed step `h > 0`; the scheme is given `t_{n+1} − t_n`.
     pub fn new(h: f64) -> Self {
-        ConstantStep { h, t0: 0.0 }
+        ConstantStep { h, t0: 0.0, lattice: false }
+    }
+
+    /// Fixed step `h > 0` on the lattice `t0 + n·h` with every step of length exactly `h`
+    /// ([`StepController::step_length`]), `round((t_end − t0)/h)` of them
+    /// ([`StepController::lattice_steps`]): JETSPIN's convention (`nstep = time/Δt`), which
+    /// the jet's fixed-step runs keep (their results are those of the jet's earlier loop bit
+    /// for bit). Its steps are never cut, so a grid path with one cell per step answers
+    /// every one of them.
+    pub fn lattice(h: f64) -> Self {
+        ConstantStep { h, t0: 0.0, lattice: true }
     }
 
     /// The step.
@@ -91,6 +132,16 @@ impl StepController for ConstantStep {
     }
     fn may_reject(&self) -> bool {
         false
+    }
+    fn step_length(&self, t: f64, t_next: f64) -> f64 {
+        if self.lattice { self.h } else { t_next - t }
+    }
+    fn lattice_steps(&self, t0: f64, t_end: f64) -> Option<u64> {
+        self.lattice.then(|| ((t_end - t0) / self.h).round().max(0.0) as u64)
+    }
+    fn peek(&self, t: f64) -> Option<f64> {
+        let n = ((t - self.t0) / self.h + 1e-6).floor();
+        Some(self.t0 + (n + 1.0) * self.h)
     }
 }
 
@@ -273,6 +324,11 @@ pub struct InitialStepScratch {
 }
 
 impl InitialStepScratch {
+    /// `(d, m)` these buffers are for.
+    pub fn dim(&self) -> (usize, usize) {
+        (self.a0.len(), self.ones.len())
+    }
+
     /// Buffers for state dimension `d` and `m` Wiener components.
     pub fn new(d: usize, m: usize) -> Self {
         InitialStepScratch {
@@ -511,6 +567,16 @@ pub struct PiController {
     after_reject: bool,
     failure: Option<Error>,
     counters: PiCounters,
+    relayout: Option<Relayout>,
+}
+
+/// How a [`PiController`] builds its error norm for a state of a new dimension.
+struct Relayout(Box<dyn Fn(usize) -> Result<ErrorNorm, Error> + Send>);
+
+impl std::fmt::Debug for Relayout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Relayout(..)")
+    }
 }
 
 impl PiController {
@@ -530,7 +596,16 @@ impl PiController {
             after_reject: false,
             failure: None,
             counters: PiCounters::default(),
+            relayout: None,
         })
+    }
+
+    /// The same controller, building its norm with `norm_for(dim)` when an event resizes the
+    /// state ([`StepController::resize`]); without it a resize keeps the norm, which suits
+    /// norms whose one block runs to the end of the state ([`ErrorNorm::uniform`]).
+    pub fn with_relayout(mut self, norm_for: impl Fn(usize) -> Result<ErrorNorm, Error> + Send + 'static) -> Self {
+        self.relayout = Some(Relayout(Box::new(norm_for)));
+        self
     }
 
     /// Default settings with `atol = rtol = tol` on one block.
@@ -693,5 +768,20 @@ impl StepController for PiController {
     fn set_initial_step(&mut self, h: f64) {
         self.h = self.clamp(h);
         self.counters.h_first = self.h;
+    }
+
+    /// A new norm for the new layout (if the controller has a relayout), the PI memory and
+    /// `[h_min, h_max]` reset on the remaining span `[t, t_end]` as at the start of a solve,
+    /// and the step it would have proposed next kept as the first one. Counters carry on.
+    fn resize(&mut self, t: f64, dim: usize) -> Result<(), Error> {
+        let h_next = self.propose(t) - t;
+        if let Some(f) = &self.relayout {
+            self.norm = (f.0)(dim)?;
+        }
+        let counters = self.counters;
+        self.reset(t, self.t_end);
+        self.set_initial_step(h_next);
+        self.counters = counters;
+        Ok(())
     }
 }

@@ -1,25 +1,56 @@
 //! Observers: record the solution at requested times without allocating in the step loop.
 //!
-//! The solve loop shortens a step so that it ends exactly on the next requested time
-//! ([`Observer::next_time`]), then calls [`Observer::observe`].
+//! The observer role of [`crate::solve::solve`] and [`crate::solve::solve_events`] (diffrax's
+//! `SaveAt`, SciML's saving callbacks). The loop calls, in this order:
+//!
+//! - [`Observer::observe`] once with the initial state (the record is the events' record
+//!   before any step, normally empty);
+//! - per accepted step `[t0, t1]`, before the divergence check and before any event:
+//!   [`Observer::step`] with both ends on one state layout (so an observer can interpolate
+//!   inside the step, or check it, and stop the solve with an error);
+//! - after the step's events: [`Observer::observe`] with the state at `t1` and what the events
+//!   did there (`record`, the [`crate::solve::Events::Record`]; `()` without events).
+//!
+//! **Times.** The loop shortens a step so that it ends exactly on the next requested time
+//! ([`Observer::next_time`]): a time asked for this way is *stepped onto* on the same Brownian
+//! path (the path's exact bridge answers the shortened step), so the value there carries no
+//! interpolation error. An observer that samples densely on an adaptive mesh may instead
+//! interpolate inside [`Observer::step`] and leave the steps alone (the jet's late-window
+//! sampler does: `crate::jet::record`).
 
-/// The observer role.
-pub trait Observer {
-    /// Next time at which the observer wants the state, if any.
+use crate::error::Result;
+
+/// The observer role, for models `M` and event records `R` (`()` when there are no events).
+pub trait Observer<M: ?Sized, R: ?Sized = ()> {
+    /// Next time at which the observer wants the state, if any (the loop ends a step there).
     fn next_time(&self) -> Option<f64>;
-    /// Called at every accepted step end `t` (whether or not it is a requested time).
-    fn observe(&mut self, t: f64, x: &[f64]);
+    /// Called with the initial state and at every accepted step end `t` after its events
+    /// (whether or not `t` is a requested time). An error stops the solve.
+    fn observe(&mut self, model: &M, t: f64, x: &[f64], record: &R) -> Result<()>;
+    /// Called after every accepted step `[t0, t1]` from `x0` to `x1` (same model, same
+    /// layout), before the divergence check and the events; an error stops the solve.
+    /// The loop keeps `x0` for it only if [`Observer::wants_steps`] (or the controller or
+    /// the events need it anyway). Nothing by default.
+    fn step(&mut self, _model: &M, _t0: f64, _t1: f64, _x0: &[f64], _x1: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    /// Whether [`Observer::step`] needs `x0` (`false` by default).
+    fn wants_steps(&self) -> bool {
+        false
+    }
 }
 
 /// Observes nothing.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct NoObserver;
 
-impl Observer for NoObserver {
+impl<M: ?Sized, R: ?Sized> Observer<M, R> for NoObserver {
     fn next_time(&self) -> Option<f64> {
         None
     }
-    fn observe(&mut self, _t: f64, _x: &[f64]) {}
+    fn observe(&mut self, _model: &M, _t: f64, _x: &[f64], _record: &R) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Saves the state at a fixed list of times into storage allocated up front.
@@ -60,16 +91,17 @@ impl SaveAt {
     }
 }
 
-impl Observer for SaveAt {
+impl<M: ?Sized, R: ?Sized> Observer<M, R> for SaveAt {
     fn next_time(&self) -> Option<f64> {
         self.times.get(self.next).copied()
     }
-    fn observe(&mut self, t: f64, x: &[f64]) {
+    fn observe(&mut self, _model: &M, t: f64, x: &[f64], _record: &R) -> Result<()> {
         // A time within round-off of the request counts as it (the loop steps onto it).
         while self.next < self.times.len() && t >= self.times[self.next] - 1e-12 * t.abs().max(1.0) {
             let i = self.next;
             self.data[i * self.dim..(i + 1) * self.dim].copy_from_slice(x);
             self.next += 1;
         }
+        Ok(())
     }
 }

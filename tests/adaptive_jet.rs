@@ -228,7 +228,10 @@ fn adaptive_errors_are_clear() {
     let mut c = adaptive(s, 1e-14, stop, 1, JetPath::Tree { cell: 1e-9 });
     c.adaptive.as_mut().unwrap().pi.h_min_rel = 1e-3;
     assert!(matches!(run::run(&sc, &c, None, &|_| {}), Err(jetsde::error::Error::StepSizeTooSmall { .. })));
-    // With the scene's late observables a run to a time is refused, naming [outputs].
-    let e = run::run(&scene("paper-case-2.toml"), &adaptive(s, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
-    assert!(e.contains("[outputs]"), "{e}");
+    // An adaptive run samples the late window at fixed times: without an interval it is
+    // refused, naming the key.
+    let mut late = scene("paper-case-2.toml");
+    late.spec.outputs.as_mut().unwrap().sample_every_s = None;
+    let e = run::run(&late, &adaptive(s, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
+    assert!(e.contains("outputs.sample_every_s"), "{e}");
 }

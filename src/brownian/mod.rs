@@ -15,16 +15,21 @@
 //!   that *any* interval is answered exactly (adaptive steps, and retries of rejected steps on
 //!   the same path; methods.md §2.4).
 //!
+//! - [`Prefetch`]: any path, drawing the next fixed step's increments on a second thread
+//!   while the current step runs (the same values, earlier).
+//!
 //! Noise is keyed per component by a permanent id ([`crate::sde::Sde::noise_key`]) and per
 //! trajectory by its global index ([`rng::trajectory_key`]).
 
 pub mod bridge;
 pub mod grid;
+pub mod prefetch;
 pub mod rng;
 pub mod store;
 pub mod tree;
 
 pub use grid::GridPath;
+pub use prefetch::Prefetch;
 pub use store::BridgedTree;
 pub use tree::{BrownianTree, TreeSpec};
 
@@ -49,6 +54,20 @@ pub trait BrownianPath: Send {
     /// call this, so everything a rejected attempt revealed stays available to its retry.
     /// Paths that remember nothing ignore it (the default).
     fn advance(&mut self, _t: f64) {}
+
+    /// Whether [`prefetch`](Self::prefetch) does anything (a [`Prefetch`] wrapper worth its
+    /// thread); the solve loop then draws a fixed step's successor beside the step. `false`
+    /// by default.
+    fn prefetches(&self) -> bool {
+        false
+    }
+
+    /// Compute the increments over `[t0, t1]` now, to answer a later
+    /// [`increment`](Self::increment) of exactly that interval from memory. Called by the solve
+    /// loop on another thread while the current step runs. A no-op by default.
+    fn prefetch(&mut self, _t0: f64, _t1: f64) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Chen's relation: append interval 2 (length `len2`) to the accumulated interval 1.
@@ -77,4 +96,27 @@ pub(crate) fn lattice_coord(t: f64, origin: f64, scale: f64, max: u64) -> Option
         return None;
     }
     Some(r as u64)
+}
+
+/// A boxed path is a path (the jet chooses grid or tree at run time and wraps either in
+/// [`Prefetch`]).
+impl<P: BrownianPath + ?Sized> BrownianPath for Box<P> {
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn increment(&mut self, t0: f64, t1: f64, dw: &mut [f64], dz: Option<&mut [f64]>) -> Result<()> {
+        (**self).increment(t0, t1, dw, dz)
+    }
+    fn set_keys(&mut self, keys: &[u64]) {
+        (**self).set_keys(keys)
+    }
+    fn advance(&mut self, t: f64) {
+        (**self).advance(t)
+    }
+    fn prefetches(&self) -> bool {
+        (**self).prefetches()
+    }
+    fn prefetch(&mut self, t0: f64, t1: f64) -> Result<()> {
+        (**self).prefetch(t0, t1)
+    }
 }

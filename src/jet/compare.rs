@@ -21,15 +21,15 @@
 use rayon::prelude::*;
 
 use super::diagnose::{BeadModes, Guard, GuardConfig, StepClass, stable_step};
-use super::imex::ImexTheta;
-use super::legacy::LegacyJetspin;
 use super::model::JetModel;
 use super::run::{JetScheme, RunConfig, run_to_state, snapshot};
 use super::scene::Scene;
-use crate::brownian::{BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
+use crate::brownian::{BrownianTree, TreeSpec, rng::trajectory_key};
+use crate::control::ConstantStep;
 use crate::error::{Error, Result};
-use crate::scheme::{self, Scheme};
+use crate::observe::Observer;
 use crate::sde::{Diffusion, Sde};
+use crate::solve::{SolveOptions, Workspace, solve};
 
 /// Comparison settings.
 #[derive(Debug, Clone)]
@@ -110,15 +110,6 @@ pub struct CompareResult {
     pub lambda_ref: f64,
 }
 
-/// Build `s` for `model` (as `jetsde run` does).
-fn build(s: &JetScheme, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
-    match s {
-        JetScheme::Generic(n) => scheme::build(model, *n, &model.name),
-        JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),
-        JetScheme::Imex { theta, solver } => Ok(Box::new(ImexTheta::new(model, theta.value(), *solver)?)),
-    }
-}
-
 /// A model equal to `src` (same beads, ids, pending bead, nozzle), built afresh from `scene`
 /// so that each worker has its own drift scratch.
 fn replicate(scene: &Scene, src: &JetModel, seed: u64) -> Result<JetModel> {
@@ -131,28 +122,44 @@ fn replicate(scene: &Scene, src: &JetModel, seed: u64) -> Result<JetModel> {
     Ok(m)
 }
 
-/// One run over the window on path `path`: the final state, or `None` if the guard stopped it.
-fn window_run(model: &JetModel, s: &JetScheme, x0: &[f64], t0: f64, w: f64, n: u64, path: &mut BrownianTree, v_cap: f64) -> Result<Option<Vec<f64>>> {
-    let mut sch = build(s, model)?;
-    let m = model.diffusion().noise_dim();
-    let (mut dw, mut dz) = (vec![0.0; m], vec![0.0; m]);
-    let mut x = x0.to_vec();
-    let mut prev = x0.to_vec();
-    let h = w / n as f64;
-    let mut guard = Guard::new(s, h, GuardConfig { v_cap, window: w, ..GuardConfig::default() });
-    for i in 0..n {
-        let (a, b) = (t0 + w * i as f64 / n as f64, t0 + w * (i + 1) as f64 / n as f64);
-        path.increment(a, b, &mut dw, Some(&mut dz))?;
-        prev.copy_from_slice(&x);
-        sch.step(model, a, b - a, &mut x, &dw, &dz);
-        if let Some(e) = sch.take_failure() {
-            return Err(e);
-        }
-        if guard.check(model, a, b, &prev, &x).is_err() {
-            return Ok(None);
-        }
+/// The stability guard as an observer: it checks every step and stops the solve when it trips.
+struct Guarded {
+    guard: Guard,
+    tripped: bool,
+}
+
+impl Observer<JetModel> for Guarded {
+    fn next_time(&self) -> Option<f64> {
+        None
     }
-    Ok(Some(x))
+    fn observe(&mut self, _model: &JetModel, _t: f64, _x: &[f64], _record: &()) -> Result<()> {
+        Ok(())
+    }
+    fn wants_steps(&self) -> bool {
+        true
+    }
+    fn step(&mut self, model: &JetModel, t0: f64, t1: f64, x0: &[f64], x1: &[f64]) -> Result<()> {
+        let r = self.guard.check(model, t0, t1, x0, x1);
+        self.tripped |= r.is_err();
+        r
+    }
+}
+
+/// One run over the window on path `path` (fixed steps `w/n` through [`solve`], the bead
+/// set fixed): the final state, or `None` if the guard stopped it or the state diverged.
+fn window_run(model: &JetModel, s: &JetScheme, x0: &[f64], t0: f64, w: f64, n: u64, path: &mut BrownianTree, v_cap: f64) -> Result<Option<Vec<f64>>> {
+    let mut sch = s.build(model)?;
+    let mut x = x0.to_vec();
+    let h = w / n as f64;
+    let mut obs = Guarded { guard: Guard::new(s, h, GuardConfig { v_cap, window: w, ..GuardConfig::default() }), tripped: false };
+    let mut ctl = ConstantStep::new(h);
+    let opts = SolveOptions { blowup: f64::MAX, ..SolveOptions::default() };
+    match solve(model, sch.as_mut(), path, &mut ctl, &mut obs, &mut Workspace::for_model(model), &mut x, t0, t0 + w, opts) {
+        Ok(_) => Ok(Some(x)),
+        Err(_) if obs.tripped => Ok(None),
+        Err(Error::Diverged { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 fn rms_position(model: &JetModel, a: &[f64], b: &[f64]) -> f64 {
@@ -242,7 +249,7 @@ pub fn compare(scene: &Scene, c: &CompareConfig, progress: &(dyn Fn() + Sync)) -
     let mut points = Vec::new();
     for (si, s) in c.schemes.iter().enumerate() {
         let h_estimate = StepClass::of(s).map_or(f64::NAN, |cl| stable_step(&modes, cl, c.window, c.window).0);
-        let evals_per_step = build(s, &m0)?.drift_evals_per_step() as u64;
+        let evals_per_step = s.build(&m0)?.drift_evals_per_step() as u64;
         for (ni, &n) in c.steps.iter().enumerate() {
             let k = si * c.steps.len() + ni;
             let got: Vec<(f64, f64, f64)> = paths.iter().filter_map(|p| p.3[k]).collect();

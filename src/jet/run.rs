@@ -12,18 +12,20 @@
 
 use std::path::Path;
 
+use super::events::JetEvents;
 use super::imex::{ImexSolver, ImexTheta};
 use super::legacy::LegacyJetspin;
 use super::model::JetModel;
-use super::observables::{Impacts, Late, Observations, Stationary};
-use super::params::LaunchVelocity;
+use super::observables::{Observations, Stationary};
+use super::record::{JetRecorder, RecorderFiles, Sampling};
 use super::scene::{Scene, Until};
-use crate::brownian::{BridgedTree, BrownianPath, GridPath, TreeSpec, rng::trajectory_key};
-use crate::control::{ErrorBlock, ErrorNorm, HMax, INITIAL_STEP_DRIFT_EVALS, InitialStepScratch, PiConfig, PiController, StepController, initial_step};
+use crate::brownian::{BridgedTree, BrownianPath, GridPath, Prefetch, TreeSpec, rng::trajectory_key};
+use crate::control::{ConstantStep, ErrorBlock, ErrorNorm, HMax, PiConfig, PiController};
 use crate::error::{Error, Result};
 use crate::report::{CsvOut, num};
 use crate::scheme::{self, Scheme, SchemeName, Theta};
 use crate::sde::{Diffusion, Sde};
+use crate::solve::{Resizable, SolveOptions, Workspace, solve_events};
 
 /// A scheme for the jet: any generic explicit scheme, JETSPIN's own, or the jet's IMEX-θ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,7 +96,8 @@ impl JetScheme {
         }
     }
 
-    fn build(&self, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
+    /// The scheme for `model`'s current bead set.
+    pub fn build(&self, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
         if model.multiple_step.is_some() && *self != JetScheme::Legacy {
             return Err(Error::invalid(
                 "forces.coulomb.multiple_step",
@@ -380,10 +383,15 @@ impl JetAdaptive {
         self.h_max.unwrap_or(4.0 * m.viscosity / m.elastic_modulus * self.tol.powf(2.0 / 3.0))
     }
 
-    /// The error norm of a state of `n` beads: three blocks (positions, velocities, stresses).
+    /// The error norm of `model`'s state: three blocks (positions, velocities, stresses).
     pub fn norm(&self, model: &JetModel) -> Result<ErrorNorm> {
-        let n = model.n();
-        let (ar, av, asg) = self.atols(model);
+        self.norm_for(model.n(), self.atols(model))
+    }
+
+    /// The error norm of a state of `n` beads with the absolute tolerances `atol =
+    /// (atol_r, atol_v, atol_σ)`.
+    pub fn norm_for(&self, n: usize, atol: (f64, f64, f64)) -> Result<ErrorNorm> {
+        let (ar, av, asg) = atol;
         let b = |name: &str, start: usize, len: usize, atol: f64| ErrorBlock { name: name.into(), start, len, atol, rtol: self.rtol };
         ErrorNorm::from_blocks(vec![b("positions", 0, 3 * n, ar), b("velocities", 3 * n, 3 * n, av), b("stresses", 6 * n, n, asg)])
     }
@@ -582,259 +590,7 @@ pub fn snapshot(model: &JetModel, x: &[f64], t: f64) -> Snapshot {
     }
 }
 
-/// Time in `[t0, t1]` at which the cubic Hermite interpolant of `(x0, v0)`, `(x1, v1)`
-/// reaches `target` (assumes `x0 < target ≤ x1`); bisection to round-off.
-pub fn hermite_crossing(t0: f64, t1: f64, x0: f64, v0: f64, x1: f64, v1: f64, target: f64) -> f64 {
-    let h = t1 - t0;
-    let at = |s: f64| {
-        let (s2, s3) = (s * s, s * s * s);
-        (2.0 * s3 - 3.0 * s2 + 1.0) * x0 + (s3 - 2.0 * s2 + s) * h * v0 + (-2.0 * s3 + 3.0 * s2) * x1 + (s3 - s2) * h * v1
-    };
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if at(mid) < target { lo = mid } else { hi = mid }
-    }
-    t0 + h * 0.5 * (lo + hi)
-}
-
-/// What the events did in one step.
-#[derive(Debug, Default, Clone, Copy)]
-struct EventLog {
-    changed: bool,
-    /// Permanent id of the leading bead (nearest the collector) when the events began.
-    lead: Option<u64>,
-    inserted: Option<f64>,
-    removed: Option<(f64, f64)>,
-    /// The removed bead: permanent id, position, velocity.
-    removed_bead: Option<(u64, [f64; 3], [f64; 3])>,
-}
-
-/// An event located at the end `t1` of a cut step ([`locate_event`]): it is applied even if
-/// the redone step ends a round-off short of its threshold.
-#[derive(Debug, Default, Clone, Copy, PartialEq)]
-struct Force {
-    /// Release the pending bead.
-    release: bool,
-    /// Freeze bead index `k` (1-based) with contact time `t1`.
-    freeze: Option<usize>,
-}
-
-/// The earliest located event inside an accepted step `[t0, t1]` from `x0` to `x1` (same bead
-/// set): the release of the pending bead, `g(t) = |r_1(t) − r_0(t)| − 2 l_step = 0`, and the
-/// contact of a free bead with the collector, `x_k(t) = h`, each on the cubic Hermite
-/// interpolant of `(r, v)` at both ends (the nozzle point `r_0(t)` is exact); bisection to
-/// round-off (methods.md §2.5).
-fn locate_event(model: &JetModel, x0: &[f64], x1: &[f64], t0: f64, t1: f64, insertion: bool, collector: bool) -> Option<(f64, Force)> {
-    let n = model.n();
-    if n == 0 || x0.len() != x1.len() {
-        return None;
-    }
-    let h = t1 - t0;
-    let mut best: Option<(f64, Force)> = None;
-    let l = model.material.segment_length;
-    if insertion && model.pending.is_some() {
-        let d = |x: &[f64], t: f64| (JetModel::r(x, 1) - model.nozzle.position(t)).norm();
-        if d(x1, t1) >= 2.0 * l && d(x0, t0) < 2.0 * l {
-            let (p0, p1) = (JetModel::r(x0, 1), JetModel::r(x1, 1));
-            let (v0, v1) = (JetModel::v(x0, n, 1), JetModel::v(x1, n, 1));
-            let g = |s: f64| {
-                let (s2, s3) = (s * s, s * s * s);
-                let r = p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + v0 * ((s3 - 2.0 * s2 + s) * h) + p1 * (-2.0 * s3 + 3.0 * s2) + v1 * ((s3 - s2) * h);
-                (r - model.nozzle.position(t0 + s * h)).norm() - 2.0 * l
-            };
-            let (mut lo, mut hi) = (0.0, 1.0);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if g(mid) < 0.0 { lo = mid } else { hi = mid }
-            }
-            best = Some((t0 + h * 0.5 * (lo + hi), Force { release: true, freeze: None }));
-        }
-    }
-    if collector {
-        let hc = model.collector;
-        for k in 1..=n {
-            let (xa, xb) = (x0[3 * (k - 1)], x1[3 * (k - 1)]);
-            if model.beads.frozen[k - 1] || xb < hc || xa >= hc {
-                continue;
-            }
-            let tc = hermite_crossing(t0, t1, xa, x0[3 * n + 3 * (k - 1)], xb, x1[3 * n + 3 * (k - 1)], hc);
-            if best.is_none_or(|b| tc < b.0) {
-                best = Some((tc, Force { release: false, freeze: Some(k) }));
-            }
-        }
-    }
-    best
-}
-
-/// Apply the insertion and collector events after a step `[t0, t1]` (model.md §4.9 (d), (e)),
-/// and the located event `force` at `t1`.
-#[allow(clippy::too_many_arguments)]
-fn apply_events(model: &mut JetModel, x: &mut Vec<f64>, x_prev: &[f64], t0: f64, t1: f64, contacts: &mut Vec<(u64, f64, [f64; 3], [f64; 3])>, insertion: bool, collector: bool, force: Force) -> EventLog {
-    let mut log = EventLog { lead: model.beads.id.last().copied(), ..EventLog::default() };
-    let l = model.material.segment_length;
-    if insertion && model.n() > 0 {
-        let r0 = model.nozzle.position(t1);
-        let n = model.n();
-        let r1 = JetModel::r(x, 1);
-        let d = (r1 - r0).norm();
-        if let Some(p) = model.pending {
-            if d >= 2.0 * l || force.release {
-                // Release: the pending bead becomes bead 1.
-                let pos = model.pending_position(r0, r1);
-                let v1 = JetModel::v(x, n, 1);
-                let vs = model.material.nozzle_velocity;
-                let vnew = match model.conventions.launch {
-                    LaunchVelocity::HalfDrag => [vs + 0.5 * (v1.x - vs), 0.5 * v1.y, 0.5 * v1.z],
-                    LaunchVelocity::Nozzle => [vs, 0.0, 0.0],
-                };
-                let mut y = Vec::with_capacity(7 * (n + 1));
-                y.extend_from_slice(&[pos.x, pos.y, pos.z]);
-                y.extend_from_slice(&x[..3 * n]);
-                y.extend_from_slice(&vnew);
-                y.extend_from_slice(&x[3 * n..6 * n]);
-                y.push(0.0);
-                y.extend_from_slice(&x[6 * n..]);
-                *x = y;
-                model.push_bead_front(p.id);
-                model.pending = None;
-                log.changed = true;
-                log.inserted = Some((vnew[0] * vnew[0] + vnew[1] * vnew[1] + vnew[2] * vnew[2]).sqrt());
-            }
-        } else if d >= 1.5 * l {
-            let id = model.take_id();
-            model.pending = Some(super::model::Pending { id });
-        }
-    }
-    if collector {
-        let n = model.n();
-        let h = model.collector;
-        let mut newly = false;
-        for k in 1..=n {
-            // A located contact: bead k before any insertion shifted the indices.
-            let forced = force.freeze.is_some_and(|f| f + log.inserted.is_some() as usize == k);
-            if model.beads.frozen[k - 1] || (x[3 * (k - 1)] < h && !forced) {
-                continue;
-            }
-            // Same bead before the step: its index is unchanged unless a bead was inserted
-            // (which shifts indices by one).
-            let kp = if log.inserted.is_some() { k - 1 } else { k };
-            let np = x_prev.len() / 7;
-            let tc = if forced {
-                t1
-            } else if kp >= 1 && kp <= np {
-                let x0 = x_prev[3 * (kp - 1)];
-                let v0 = x_prev[3 * np + 3 * (kp - 1)];
-                let x1 = x[3 * (k - 1)];
-                let v1 = x[3 * n + 3 * (k - 1)];
-                if x0 < h { hermite_crossing(t0, t1, x0, v0, x1, v1, h) } else { t0 }
-            } else {
-                t1
-            };
-            x[3 * (k - 1)] = h;
-            model.beads.frozen[k - 1] = true;
-            let v = JetModel::v(x, n, k);
-            contacts.push((model.beads.id[k - 1], tc, [h, x[3 * (k - 1) + 1], x[3 * (k - 1) + 2]], [v.x, v.y, v.z]));
-            newly = true;
-        }
-        if newly {
-            log.changed = true;
-        }
-        // Remove the leading bead once it and its upstream neighbour are frozen.
-        let n = model.n();
-        if n >= 2 && model.beads.frozen[n - 1] && model.beads.frozen[n - 2] {
-            let vv = JetModel::v(x, n, n);
-            let v = vv.norm();
-            let rr = JetModel::r(x, n);
-            log.removed_bead = Some((model.beads.id[n - 1], [rr.x, rr.y, rr.z], [vv.x, vv.y, vv.z]));
-            let dist = (JetModel::r(x, n) - JetModel::r(x, n - 1)).norm();
-            let radius = model.material.nozzle_radius * (l / dist).sqrt();
-            let mut y = Vec::with_capacity(7 * (n - 1));
-            y.extend_from_slice(&x[..3 * (n - 1)]);
-            y.extend_from_slice(&x[3 * n..3 * n + 3 * (n - 1)]);
-            y.extend_from_slice(&x[6 * n..6 * n + (n - 1)]);
-            *x = y;
-            for v in [&mut model.beads.id] {
-                v.pop();
-            }
-            model.beads.mass.pop();
-            model.beads.charge.pop();
-            model.beads.volume.pop();
-            model.beads.frozen.pop();
-            log.changed = true;
-            log.removed = Some((v, radius));
-        }
-    }
-    if log.changed {
-        model.rebuild_noise();
-    }
-    log
-}
-
-/// Increment buffers of adaptive step attempts (resized at bead-set changes only).
-#[derive(Debug, Default)]
-struct StepBufs {
-    dw: Vec<f64>,
-    dz: Vec<f64>,
-    dw1: Vec<f64>,
-    dz1: Vec<f64>,
-    dw2: Vec<f64>,
-    dz2: Vec<f64>,
-}
-
-impl StepBufs {
-    fn resize(&mut self, m: usize) {
-        for v in [&mut self.dw, &mut self.dz, &mut self.dw1, &mut self.dz1, &mut self.dw2, &mut self.dz2] {
-            v.resize(m, 0.0);
-        }
-    }
-}
-
-/// One step attempt `[t0, t1]` of `sch` on `path`. A step-doubling scheme gets the two halves
-/// from the path (the midpoint is a point of the same path) and the whole step as their Chen
-/// composition `ΔW = ΔW₁ + ΔW₂`, `ΔZ = ΔZ₁ + ΔZ₂ + h₂ΔW₁` (methods.md §1.1).
-fn attempt(sch: &mut dyn Scheme<JetModel>, path: &mut dyn BrownianPath, model: &JetModel, x: &mut [f64], t0: f64, t1: f64, b: &mut StepBufs) -> Result<()> {
-    let m = model.diffusion().noise_dim();
-    let h = t1 - t0;
-    if sch.needs_halves() {
-        let tm = t0 + 0.5 * h;
-        if m > 0 {
-            path.increment(t0, tm, &mut b.dw1[..m], Some(&mut b.dz1[..m]))?;
-            path.increment(tm, t1, &mut b.dw2[..m], Some(&mut b.dz2[..m]))?;
-        }
-        let h2 = t1 - tm;
-        for j in 0..m {
-            b.dw[j] = b.dw1[j] + b.dw2[j];
-            b.dz[j] = b.dz1[j] + b.dz2[j] + h2 * b.dw1[j];
-        }
-        sch.set_halves(&scheme::Halves { h1: tm - t0, dw1: &b.dw1[..m], dz1: &b.dz1[..m], h2, dw2: &b.dw2[..m], dz2: &b.dz2[..m] });
-    } else if m > 0 {
-        path.increment(t0, t1, &mut b.dw[..m], Some(&mut b.dz[..m]))?;
-    }
-    sch.step(model, t0, h, x, &b.dw[..m], &b.dz[..m]);
-    Ok(())
-}
-
-/// The divergence error of a non-finite state, naming the bead and block.
-fn non_finite(model: &JetModel, x: &[f64], t: f64, h: f64) -> Result<()> {
-    if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        let n = model.n();
-        let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
-        return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t, h, component: i, value: v })));
-    }
-    Ok(())
-}
-
-/// The adaptive part of a run's state.
-struct AdaptiveRun {
-    cfg: JetAdaptive,
-    pi: PiConfig,
-    est: crate::study::Estimator,
-    ctl: PiController,
-    bufs: StepBufs,
-    attempts: u64,
-    rec: AdaptiveRecord,
-}
+pub use super::events::hermite_crossing;
 
 /// Time-series columns.
 pub const SERIES_HEADER: &[&str] = &[
@@ -897,17 +653,6 @@ pub fn step_drawing_ahead(
             false
         }
     }
-}
-
-/// The next fixed step's increments, drawn on a second thread while the current step runs.
-/// A path's increments are pure functions of its keys and the step's end times (grid cells,
-/// tree nodes), so drawing them a step early changes no value: runs on one and two threads
-/// stay identical. A bead-set change (new keys) discards them.
-struct NoiseAhead {
-    dw: Vec<f64>,
-    dz: Vec<f64>,
-    /// The step index (`steps`) the buffers hold the increments of.
-    step: Option<u64>,
 }
 
 /// One trajectory, on a rayon worker. Called from outside the pool (the CLI's `run`, a test,
@@ -984,329 +729,66 @@ fn run_on_worker(
     out: Option<&Path>,
     progress: &(dyn Fn(f64) + Sync),
     on_hit: &(dyn Fn(&FirstHit, f64) -> Result<()> + Sync),
-    mut check: Option<&mut StepCheck<'_>>,
+    check: Option<&mut StepCheck<'_>>,
 ) -> Result<(RunResult, JetModel, Vec<f64>)> {
     let (mut model, mut x) = JetModel::from_scene(scene, cfg.seed, cfg.trajectory)?;
     let phase = model.nozzle.phase;
-    let (insertion, collector) = (scene.spec.events.insertion, scene.spec.events.collector);
     let outputs = scene.spec.outputs.clone().unwrap_or_default();
-    // A first-hit run ends before any late window opens: no accumulators.
-    let mut late = (outputs.has_late() && matches!(cfg.stop, Stop::Time(_))).then(|| Late::new(&outputs, cfg.dt));
-    let snap_every = outputs.snapshots.as_ref().map(|s| ((s.every_s / cfg.dt).round() as u64).max(1));
-    let snap_dir = match (out, snap_every) {
-        (Some(dir), Some(_)) => {
-            let d = dir.join("snapshots");
-            std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
-            Some(d)
-        }
-        _ => None,
-    };
-    let mut series = match (&cfg.series_file, out) {
-        (Some(f), _) => Some(CsvOut::create(f, SERIES_HEADER)?),
-        (None, Some(dir)) => Some(CsvOut::create(dir.join("timeseries.csv"), SERIES_HEADER)?),
-        (None, None) => None,
-    };
-    let mut impacts = match (&cfg.impacts_file, out) {
-        (Some(f), _) => Some(Impacts::create(f)?),
-        (None, Some(dir)) if outputs.impacts.is_some() => Some(Impacts::create(&dir.join("impacts.csv"))?),
-        _ => None,
-    };
     let end = match cfg.stop {
         Stop::FirstHit { max_time } => max_time,
         Stop::Time(t) => t,
     };
+    if let Some(a) = &cfg.adaptive {
+        a.validate()?;
+        if !matches!(cfg.path, JetPath::Tree { .. }) {
+            return Err(Error::invalid("--path", "grid", "adaptive steps need the exact Brownian tree (--path tree): a grid path cannot answer steps between its cells, nor retry a rejected step on the same path"));
+        }
+    }
+    let files = RecorderFiles {
+        series: cfg.series_file.clone().or_else(|| out.map(|d| d.join("timeseries.csv"))),
+        impacts: cfg.impacts_file.clone().or_else(|| out.filter(|_| outputs.impacts.is_some()).map(|d| d.join("impacts.csv"))),
+        snapshots: out.map(|d| d.join("snapshots")),
+        print_every: cfg.print_every,
+        outputs: &outputs,
+        // A first-hit run ends before any late window opens: no accumulators.
+        late: outputs.has_late() && matches!(cfg.stop, Stop::Time(_)),
+    };
+    let sampling = if cfg.adaptive.is_some() { Sampling::Adaptive } else { Sampling::Fixed(cfg.dt) };
+    let mut rec = JetRecorder::new(&model, sampling, files, phase, on_hit, progress, check)?;
     let tkey = trajectory_key(cfg.seed, cfg.trajectory);
-    let keys = |m: &JetModel| (0..m.diffusion().noise_dim()).map(|j| m.noise_key(j)).collect::<Vec<u64>>();
-    let mut path = cfg.path.build(cfg.dt, end, tkey, &keys(&model))?;
-    let mut sch = cfg.scheme.build(&model)?;
-    let mut dw = vec![0.0; model.diffusion().noise_dim()];
-    let mut dz = dw.clone();
-    let mut ahead = NoiseAhead { dw: dw.clone(), dz: dw.clone(), step: None };
-    // Whether a second worker can draw ahead (fixed for the run: the pool does not change).
-    let two_threads = rayon::current_num_threads() > 1;
-    let mut x_prev = x.clone();
-    let mut contacts = Vec::new();
-    let mut first_contact: Option<f64> = None;
-    let mut first_hit: Option<FirstHit> = None;
-    let mut steps = 0u64;
-    let mut evals = 0u64;
-    let print_every_steps = ((cfg.print_every / cfg.dt).round() as u64).max(1);
-    let (mut acc_lambda, mut acc_vn, mut acc_n) = (0.0, 0.0, 0u64);
-    let (mut acc_vc, mut acc_rc, mut removed) = (0.0, 0.0, 0u64);
-    let mut last_vn = model.material.nozzle_velocity.abs();
-    let total_steps = (end / cfg.dt).round() as u64;
-    let mut t = 0.0;
-    let mut frame = 0u64;
-    let mut ad = match &cfg.adaptive {
-        None => None,
+    let keys: Vec<u64> = (0..model.diffusion().noise_dim()).map(|j| model.noise_key(j)).collect();
+    // The next fixed step's increments are drawn beside the step from NOISE_AHEAD_MIN beads.
+    let mut path = Prefetch::new(cfg.path.build(cfg.dt, end, tkey, &keys)?, 3 * NOISE_AHEAD_MIN);
+    let mut events = JetEvents::new(scene.spec.events.insertion, scene.spec.events.collector, matches!(cfg.stop, Stop::FirstHit { .. }));
+    let mut ws = Workspace::for_model(&model);
+    // Divergence is a non-finite state (the jet has no blow-up bound of its own).
+    let mut opts = SolveOptions { blowup: f64::MAX, max_steps: u64::MAX };
+    let scheme = cfg.scheme;
+    let (status, adaptive) = match &cfg.adaptive {
+        None => {
+            let mut sch = scheme.build(&model)?;
+            let rebuild = |m: &JetModel| scheme.build(m);
+            let target = Resizable { model: &mut model, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
+            (solve_events(target, &mut path, &mut ConstantStep::lattice(cfg.dt), &mut events, &mut rec, &mut ws, 0.0, end, opts), None)
+        }
         Some(a) => {
-            a.validate()?;
-            if !matches!(cfg.path, JetPath::Tree { .. }) {
-                return Err(Error::invalid("--path", "grid", "adaptive steps need the exact Brownian tree (--path tree): a grid path cannot answer steps between its cells, nor retry a rejected step on the same path"));
-            }
-            if late.is_some() || snap_every.is_some() {
-                return Err(Error::invalid("[outputs]", scene.spec.name.clone(), "late observables and snapshots are sampled per fixed step and are not available with --adaptive yet; run to the first hit, or without [outputs] (use fixed steps for them)"));
-            }
-            let est = a.resolve(&cfg.scheme)?;
+            let est = a.resolve(&scheme)?;
             let h_max = a.h_max(&model);
             let pi = PiConfig { h_max: HMax::Fixed(h_max), ..a.pi };
-            let norm = a.norm(&model)?;
-            let mut ctl = PiController::new(norm.clone(), pi)?;
-            ctl.reset(0.0, end);
-            let h0 = pi.h0.unwrap_or_else(|| initial_step(&model, 0.0, end, &x, &norm, &mut InitialStepScratch::new(x.len(), model.diffusion().noise_dim())));
-            if pi.h0.is_none() {
-                evals += INITIAL_STEP_DRIFT_EVALS;
-            }
-            ctl.set_initial_step(h0);
-            sch = cfg.scheme.build_estimating(&model, est)?;
-            let mut bufs = StepBufs::default();
-            bufs.resize(model.diffusion().noise_dim());
-            let rec = AdaptiveRecord {
-                estimator: est.name(),
-                accepted: 0,
-                rejected: 0,
-                events_located: 0,
-                h_smallest: f64::INFINITY,
-                h_largest: 0.0,
-                atol: a.atols(&model),
-                h_max,
-            };
-            Some(AdaptiveRun { cfg: *a, pi, est, ctl, bufs, attempts: 0, rec })
+            let atol = a.atols(&model);
+            let a = *a;
+            let mut ctl = PiController::new(a.norm(&model)?, pi)?.with_relayout(move |d| a.norm_for(d / 7, atol));
+            opts.max_steps = a.max_steps;
+            let mut sch = scheme.build_estimating(&model, est)?;
+            let rebuild = |m: &JetModel| scheme.build_estimating(m, est);
+            let target = Resizable { model: &mut model, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
+            let status = solve_events(target, &mut path, &mut ctl, &mut events, &mut rec, &mut ws, 0.0, end, opts);
+            (status, Some((est, atol, h_max)))
         }
     };
-    let mut next_print = cfg.print_every;
-    // The loop runs in a closure so that whatever it has accumulated is written even when it
-    // stops with an error (divergence, I/O): results already computed are never lost.
-    let mut body = || -> Result<()> {
-        if let Some(s) = series.as_mut() {
-            write_row(s, &snapshot(&model, &x, 0.0), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0)?;
-        }
-        if let (Some(d), Some(_)) = (&snap_dir, snap_every) {
-            write_frame(d, frame, &model, &x, 0.0)?;
-            frame += 1;
-        }
-        loop {
-            let (t1, log) = if let Some(a) = ad.as_mut() {
-                // Adaptive step (methods.md §2): propose, attempt, judge; a rejected attempt is
-                // retried shorter on the same path (the tree's bridge inside what it revealed).
-                if t >= end {
-                    break;
-                }
-                if a.attempts >= a.cfg.max_steps {
-                    return Err(Error::MaxSteps { t, max_steps: a.cfg.max_steps });
-                }
-                a.attempts += 1;
-                let mut tn = a.ctl.propose(t);
-                // Never step past the end or an output time (methods.md §2.3; the controller
-                // leaves the cut to the loop); a proposal within 1e-9 h of either snaps to it.
-                let mut cap = end;
-                if series.is_some() && next_print > t && next_print < cap {
-                    cap = next_print;
-                }
-                if tn > cap - 1e-9 * (tn - t) {
-                    tn = cap;
-                }
-                x_prev.clear();
-                x_prev.extend_from_slice(&x);
-                attempt(sch.as_mut(), path.as_mut(), &model, &mut x, t, tn, &mut a.bufs)?;
-                evals += sch.drift_evals_per_step() as u64;
-                if let Some(e) = sch.take_failure() {
-                    x.copy_from_slice(&x_prev);
-                    if a.ctl.retry_failed(t, tn) {
-                        a.rec.rejected += 1;
-                        continue;
-                    }
-                    return Err(e);
-                }
-                let ok = a.ctl.judge(t, tn, &x_prev, &x, sch.error_estimate());
-                if let Some(e) = a.ctl.take_failure() {
-                    x.copy_from_slice(&x_prev);
-                    return Err(e);
-                }
-                if !ok {
-                    x.copy_from_slice(&x_prev);
-                    a.rec.rejected += 1;
-                    continue;
-                }
-                // Events inside the accepted step (methods.md §2.5): cut at the earliest, redo
-                // [t, t*] on the bridge of the same path, apply it at t*.
-                let mut t_acc = tn;
-                let mut force = Force::default();
-                if let Some((ts, f)) = locate_event(&model, &x_prev, &x, t, tn, insertion, collector) {
-                    let hh = tn - t;
-                    if ts > t + 1e-9 * hh && ts < tn - 1e-9 * hh {
-                        x.copy_from_slice(&x_prev);
-                        attempt(sch.as_mut(), path.as_mut(), &model, &mut x, t, ts, &mut a.bufs)?;
-                        evals += sch.drift_evals_per_step() as u64;
-                        if let Some(e) = sch.take_failure() {
-                            x.copy_from_slice(&x_prev);
-                            return Err(e);
-                        }
-                        t_acc = ts;
-                        a.rec.events_located += 1;
-                    }
-                    force = f;
-                }
-                if let Some(c) = check.as_mut() {
-                    c(&model, t, t_acc, &x_prev, &x)?;
-                }
-                non_finite(&model, &x, t_acc, t_acc - t)?;
-                a.rec.accepted += 1;
-                a.rec.h_smallest = a.rec.h_smallest.min(t_acc - t);
-                a.rec.h_largest = a.rec.h_largest.max(t_acc - t);
-                path.advance(t_acc);
-                let log = apply_events(&mut model, &mut x, &x_prev, t, t_acc, &mut contacts, insertion, collector, force);
-                if log.changed {
-                    // New bead set: scheme, keys, norm blocks and PI memory (methods.md §5.5); the
-                    // step size carries over.
-                    let h_next = a.ctl.propose(t_acc) - t_acc;
-                    sch = cfg.scheme.build_estimating(&model, a.est)?;
-                    path.set_keys(&keys(&model));
-                    a.bufs.resize(model.diffusion().noise_dim());
-                    a.ctl = PiController::new(a.cfg.norm(&model)?, a.pi)?;
-                    a.ctl.reset(t_acc, end);
-                    a.ctl.set_initial_step(h_next);
-                }
-                (t_acc, log)
-            } else {
-                if steps >= total_steps {
-                    break;
-                }
-                let t1 = (steps + 1) as f64 * cfg.dt;
-                let m = model.diffusion().noise_dim();
-                if m > 0 {
-                    if ahead.step == Some(steps) {
-                        std::mem::swap(&mut dw, &mut ahead.dw);
-                        std::mem::swap(&mut dz, &mut ahead.dz);
-                    } else {
-                        path.increment(t, t1, &mut dw, Some(&mut dz))?;
-                    }
-                }
-                ahead.step = None;
-                x_prev.clear();
-                x_prev.extend_from_slice(&x);
-                let draw = m > 0 && steps + 1 < total_steps && model.n() >= NOISE_AHEAD_MIN && two_threads;
-                let t2 = (steps + 2) as f64 * cfg.dt;
-                let next = draw.then(|| (path.as_mut(), t1, t2, &mut ahead.dw[..], &mut ahead.dz[..]));
-                // A failed draw is retried (and reported) in place at the next step.
-                if step_drawing_ahead(sch.as_mut(), &model, t, cfg.dt, &mut x, &dw[..m], &dz[..m], next) {
-                    ahead.step = Some(steps + 1);
-                }
-                if let Some(e) = sch.take_failure() {
-                    return Err(e);
-                }
-                if let Some(c) = check.as_mut() {
-                    c(&model, t, t1, &x_prev, &x)?;
-                }
-                evals += sch.drift_evals_per_step() as u64;
-                if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                    let n = model.n();
-                    let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
-                    return Err(Error::invalid("run", format!("bead id {} ({block})", model.beads.id[k]), format!("{}", Error::Diverged { t: t1, h: cfg.dt, component: i, value: v })));
-                }
-                let log = apply_events(&mut model, &mut x, &x_prev, t, t1, &mut contacts, insertion, collector, Force::default());
-                if log.changed {
-                    sch = cfg.scheme.build(&model)?;
-                    path.set_keys(&keys(&model));
-                    let m = model.diffusion().noise_dim();
-                    for v in [&mut dw, &mut dz, &mut ahead.dw, &mut ahead.dz] {
-                        v.resize(m, 0.0);
-                    }
-                    // Drawn for the old keys.
-                    ahead.step = None;
-                }
-                (t1, log)
-            };
-            if let Some(v) = log.inserted {
-                last_vn = v;
-            }
-            if let Some((v, r)) = log.removed {
-                acc_vc += v;
-                acc_rc += r;
-                removed += 1;
-            }
-            steps += 1;
-            t = t1;
-            if first_contact.is_none() {
-                first_contact = contacts.first().map(|c| c.1);
-            }
-            if first_hit.is_none() {
-                if let Some(&(_, tc, p, v)) = contacts.iter().find(|c| Some(c.0) == log.lead) {
-                    let s = snapshot(&model, &x, t);
-                    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                    let f = FirstHit { t_first: tc, t_any: first_contact.unwrap_or(tc), v_jet: speed, v_jet_x: v[0], lambda: s.lambda, tortuosity: s.tortuosity, y: p[1], z: p[2] };
-                    first_hit = Some(f);
-                    on_hit(&f, phase)?;
-                }
-            }
-            if let Some(w) = impacts.as_mut() {
-                for &(id, tc, p, v) in &contacts {
-                    w.contact(tc, id, Some(id) == log.lead, v, p[1], p[2])?;
-                }
-                if let (Some((id, p, v)), Some((_, r))) = (log.removed_bead, log.removed) {
-                    w.removal(t, id, v, p[1], p[2], r)?;
-                }
-                if !contacts.is_empty() || log.removed.is_some() {
-                    w.flush()?;
-                }
-            }
-            if let Some(l) = late.as_mut() {
-                let tf = first_hit.map(|f| f.t_first);
-                for &(_, tc, p, _) in &contacts {
-                    if l.open(tc, tf) {
-                        l.obs.contact(p[1], p[2]);
-                    }
-                }
-                if let Some((_, r)) = log.removed {
-                    if l.open(t, tf) {
-                        l.obs.removal(r);
-                    }
-                }
-                if steps % l.every == 0 && l.open(t, tf) {
-                    l.obs.sample(&model, &x, t);
-                }
-            }
-            // Contacts are consumed every step; only the first hit is kept (above).
-            contacts.clear();
-            if let (Some(d), Some(every)) = (&snap_dir, snap_every) {
-                if steps % every == 0 {
-                    write_frame(d, frame, &model, &x, t)?;
-                    frame += 1;
-                }
-            }
-            // Fixed steps print every `print_every_steps` steps; adaptive ones at the output
-            // times they were cut at.
-            let due = if ad.is_some() {
-                let d = t >= next_print * (1.0 - 1e-12);
-                while next_print <= t * (1.0 + 1e-12) {
-                    next_print += cfg.print_every;
-                }
-                d
-            } else {
-                steps % print_every_steps == 0
-            };
-            if let Some(sr) = series.as_mut() {
-                let s = snapshot(&model, &x, t);
-                acc_lambda += s.lambda;
-                acc_vn += last_vn;
-                acc_n += 1;
-                if due {
-                    let (vc, rc) = if removed > 0 { (acc_vc / removed as f64, acc_rc / removed as f64) } else { (0.0, 0.0) };
-                    write_row(sr, &s, acc_lambda / acc_n as f64, acc_vn / acc_n as f64, vc, rc, removed)?;
-                    (acc_lambda, acc_vn, acc_n, acc_vc, acc_rc, removed) = (0.0, 0.0, 0, 0.0, 0.0, 0);
-                    progress(t);
-                }
-            } else if due {
-                progress(t);
-            }
-            if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_some() {
-                break;
-            }
-        }
-        Ok(())
-    };
-    let status = body();
-    if let Some(l) = late.as_mut() {
+    // Whatever the late window accumulated is written even when the run stopped with an error
+    // (divergence, I/O): results already computed are never lost.
+    if let Some(l) = rec.late.as_mut() {
         l.obs.finish_trajectory();
         if let Some(dir) = out {
             let written = l.obs.write(dir, &scene.spec.name);
@@ -1315,17 +797,29 @@ fn run_on_worker(
             }
         }
     }
-    status?;
+    let stats = status.map_err(|e| name_bead(&model, e))?;
+    let first_hit = rec.first_hit;
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
         return Err(Error::invalid("--until", "first-hit", format!("the leading bead did not reach the collector within {end} s")));
     }
+    let t = rec.t();
+    let late = rec.late.take();
     let res = RunResult {
         first_hit,
         last: snapshot(&model, &x, t),
-        steps,
+        steps: stats.accepted,
         phase,
-        drift_evals: evals,
-        adaptive: ad.map(|a| a.rec),
+        drift_evals: stats.drift_evals,
+        adaptive: adaptive.map(|(est, atol, h_max)| AdaptiveRecord {
+            estimator: est.name(),
+            accepted: stats.accepted,
+            rejected: stats.rejected,
+            events_located: stats.events_located,
+            h_smallest: rec.h_range().0,
+            h_largest: rec.h_range().1,
+            atol,
+            h_max,
+        }),
         stationary: late.as_ref().and_then(|l| l.obs.stationary),
         late_samples: late.as_ref().map(|l| l.obs.samples),
         late: late.map(|l| l.obs),
@@ -1337,33 +831,16 @@ fn run_on_worker(
     Ok((res, model, x))
 }
 
-/// Snapshot frame `i` as `snapshots/frame_NNNNNN.{xyz,vtk}`.
-fn write_frame(dir: &Path, i: u64, model: &JetModel, x: &[f64], t: f64) -> Result<()> {
-    super::export::write_xyz(&dir.join(format!("frame_{i:06}.xyz")), model, x, t)?;
-    super::export::write_vtk(&dir.join(format!("frame_{i:06}.vtk")), model, x, t)
-}
-
-fn write_row(s: &mut CsvOut, p: &Snapshot, lambda_mean: f64, vn: f64, vc: f64, rc: f64, removed: u64) -> Result<()> {
-    s.row([
-        num(p.t),
-        p.n.to_string(),
-        num(p.lead[0]),
-        num(p.lead[1]),
-        num(p.lead[2]),
-        num(p.yz),
-        num(p.lead_speed),
-        num(p.lambda),
-        num(p.tortuosity),
-        num(p.theta_paper_deg),
-        num(p.theta_full_deg),
-        num(lambda_mean),
-        num(vn),
-        num(vc),
-        num(rc),
-        removed.to_string(),
-        num(p.lead_stress),
-    ])?;
-    s.flush()
+/// A divergence of the state named by its bead and block (the model still has the bead set
+/// of the step that diverged: the check comes before the events).
+fn name_bead(model: &JetModel, e: Error) -> Error {
+    let Error::Diverged { t, h, component: i, value } = e else { return e };
+    let n = model.n();
+    let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
+    match model.beads.id.get(k) {
+        Some(id) => Error::invalid("run", format!("bead id {id} ({block})"), format!("{}", Error::Diverged { t, h, component: i, value })),
+        None => Error::Diverged { t, h, component: i, value },
+    }
 }
 
 /// Summary statistic of an ensemble: mean and sample standard deviation.

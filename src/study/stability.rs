@@ -417,17 +417,18 @@ struct SecondMoment {
     n: u64,
 }
 
-impl Observer for SecondMoment {
+impl<M> Observer<M> for SecondMoment {
     fn next_time(&self) -> Option<f64> {
         None
     }
-    fn observe(&mut self, _t: f64, x: &[f64]) {
+    fn observe(&mut self, _model: &M, _t: f64, x: &[f64], _record: &()) -> crate::Result<()> {
         // The first call is the initial state (step 0).
         if self.seen > self.burn {
             self.sum += x[0] * x[0];
             self.n += 1;
         }
         self.seen += 1;
+        Ok(())
     }
 }
 
