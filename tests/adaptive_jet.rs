@@ -235,3 +235,73 @@ fn adaptive_errors_are_clear() {
     let e = run::run(&late, &adaptive(s, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("outputs.sample_every_s"), "{e}");
 }
+
+/// Per trajectory: (stationary Θ, λ, Λ_collector; deposited contacts, their mean distance from
+/// the axis; λ of the series at its last print time), and whether every late output was built.
+fn late_record(sc: &Scene, c: &RunConfig, dir: &std::path::Path) -> ([f64; 6], bool) {
+    let mut c = c.clone();
+    c.series_file = Some(dir.join("series.csv"));
+    std::fs::create_dir_all(dir).unwrap();
+    let r = run::run(sc, &c, Some(dir), &|_| {}).unwrap();
+    let late = r.late.as_ref().unwrap();
+    let st = r.stationary.unwrap();
+    let dep = late.deposition.as_ref().unwrap();
+    let (mut n, mut rsum) = (0u64, 0.0);
+    for (k, &cnt) in dep.counts.iter().enumerate() {
+        let (iy, iz) = (k % dep.side, k / dep.side);
+        let (y, z) = (-dep.half_width + (iy as f64 + 0.5) * dep.cell, -dep.half_width + (iz as f64 + 0.5) * dep.cell);
+        n += cnt;
+        rsum += cnt as f64 * (y * y + z * z).sqrt();
+    }
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let last = series.lines().last().unwrap().split(',').nth(7).unwrap().parse::<f64>().unwrap();
+    let all = late.profiles.is_some() && late.density.is_some() && late.fibre_radius.is_some() && dir.join("deposition.csv").exists() && dir.join("stationary.csv").exists();
+    ([st.theta_full_deg.mean, st.lambda.mean, st.tortuosity_collector.mean, n as f64, rsum / n.max(1) as f64, last], all)
+}
+
+/// Adaptive and fixed jet runs write the same outputs (issue 15 item 2): the late window's
+/// stationary Θ, λ, Λ, the deposition map and the series of an adaptive SRA3 run agree with
+/// fixed legacy-jetspin at Δt = 1e-7 s on the same Brownian trees, within their 95 % intervals.
+/// Case II shortened to a 4 cm collector (t_first ≈ 3.4 ms), the window from t_first + 3 ms to
+/// 12 ms, four trajectories, tol 2.37e-3 (the tolerance `jetsde dt --scene` chose for case
+/// II's first hit, README). Each ensemble's 95 % interval is mean ± t(0.975, 3)·SE with the SE
+/// between the four trajectories (t = 3.182: four values give a wide interval, which is what
+/// four trajectories can say); asserted: each ensemble's mean lies inside the other's
+/// interval, for every quantity. The full-size run (`jetsde ensemble paper-case-2.toml
+/// --trajectories 4 --adaptive --tol 2.37e-3 --scheme sra3 --until 0.05`) is in the README.
+#[test]
+fn adaptive_and_fixed_runs_record_the_same_late_window() {
+    use rayon::prelude::*;
+    let src = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml")).unwrap();
+    let text = src.replace("collector_distance_m = 0.16", "collector_distance_m = 0.04").replace("after_first_hit_s = 0.01", "after_first_hit_s = 0.003");
+    assert_ne!(text, src);
+    let sc = Scene::parse(&text, "case-2-4cm").unwrap();
+    let tree = JetPath::Tree { cell: 1e-9 };
+    let until = Stop::Time(0.012);
+    let root = std::env::temp_dir().join(format!("jetsde-late-adaptive-{}", std::process::id()));
+    let runs: Vec<(bool, u64)> = (0..4).flat_map(|i| [(false, i), (true, i)]).collect();
+    let out: Vec<([f64; 6], bool)> = runs
+        .par_iter()
+        .map(|&(ad, i)| {
+            let mut c = if ad { adaptive(JetScheme::Generic(SchemeName::Sra3), 2.37e-3, until, 21, tree) } else { cfg(JetScheme::Legacy, 1e-7, 0.012, 21, tree) };
+            c.trajectory = i;
+            c.print_every = 1e-3;
+            late_record(&sc, &c, &root.join(format!("{}-{i}", if ad { "adaptive" } else { "fixed" })))
+        })
+        .collect();
+    assert!(out.iter().all(|o| o.1), "every run writes every late output");
+    let names = ["theta_full_deg", "lambda_stationary", "tortuosity_collector", "deposited", "deposition_radius", "series_lambda_last"];
+    let t975 = 3.182;
+    for (q, name) in names.iter().enumerate() {
+        let stats = |ad: bool| {
+            let v: Vec<f64> = runs.iter().zip(&out).filter(|(r, _)| r.0 == ad).map(|(_, o)| o.0[q]).collect();
+            let m = v.iter().sum::<f64>() / 4.0;
+            let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 3.0).sqrt();
+            (m, t975 * sd / 2.0, v)
+        };
+        let ((ma, ha, va), (mf, hf, vf)) = (stats(true), stats(false));
+        eprintln!("{name}: adaptive {ma:.5e} ± {ha:.2e} {va:?}; fixed {mf:.5e} ± {hf:.2e} {vf:?}");
+        assert!((ma - mf).abs() <= ha.min(hf), "{name}: adaptive {ma} ± {ha}, fixed {mf} ± {hf}");
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
