@@ -41,8 +41,14 @@ pub struct Config {
     cases: Vec<u32>,
     /// Trajectories per case of the late runs.
     trajectories: u64,
-    /// Time step of the late runs (s).
-    late_dt_s: f64,
+    /// Time step of the late runs (s); with `late_tol` unused (and may be omitted).
+    late_dt_s: Option<f64>,
+    /// Scheme of the late runs (default `legacy-jetspin`; `jetsde list` and `jetsde run
+    /// --help` name the others).
+    late_scheme: Option<String>,
+    /// Adaptive tolerance of the late runs (`jetsde run --adaptive --tol`), on the exact
+    /// Brownian tree of `tree_cell_s`; omit for fixed steps of `late_dt_s`.
+    late_tol: Option<f64>,
     /// End time of the late runs (s); the paper ran 0.5 s.
     late_until_s: f64,
     /// The stationary window opens this long after each trajectory's first hit (s).
@@ -54,6 +60,12 @@ pub struct Config {
     table2_dt_s: Option<f64>,
     /// Trajectories of that ensemble (default: `trajectories`).
     table2_trajectories: Option<u64>,
+    /// Scheme of that ensemble (default `legacy-jetspin`).
+    table2_scheme: Option<String>,
+    /// Adaptive tolerance of that ensemble (then `table2_dt_s` is unused).
+    table2_tol: Option<f64>,
+    /// Lattice cell of the Brownian tree of adaptive runs (s; default 1e-9).
+    tree_cell_s: Option<f64>,
     /// Seed (default: the scenes' `[run] seed`).
     seed: Option<u64>,
 }
@@ -74,22 +86,39 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
     if c.trajectories < 2 {
         return Err(common::invalid(cfg, t, "trajectories", c.trajectories, "must be at least 2 (a standard deviation needs two)"));
     }
-    for (key, v) in [("late_dt_s", Some(c.late_dt_s)), ("late_until_s", Some(c.late_until_s)), ("print_every_s", Some(c.print_every_s)), ("table2_dt_s", c.table2_dt_s)] {
+    for (key, v) in [("late_dt_s", c.late_dt_s), ("late_until_s", Some(c.late_until_s)), ("print_every_s", Some(c.print_every_s)), ("table2_dt_s", c.table2_dt_s), ("tree_cell_s", c.tree_cell_s)] {
         if let Some(v) = v {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(common::invalid(cfg, t, key, v, "must be a positive time in seconds"));
             }
         }
     }
+    for (key, v) in [("late_tol", c.late_tol), ("table2_tol", c.table2_tol)] {
+        if let Some(v) = v {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(common::invalid(cfg, t, key, v, "must be a positive (dimensionless) tolerance, e.g. 2.37e-3"));
+            }
+        }
+    }
+    if c.late_dt_s.is_none() && c.late_tol.is_none() {
+        return Err(common::invalid(cfg, t, "late_dt_s", "missing", "give late_dt_s (fixed steps) or late_tol (adaptive)"));
+    }
+    for (key, v) in [("late_scheme", &c.late_scheme), ("table2_scheme", &c.table2_scheme)] {
+        if let Some(s) = v {
+            run::JetScheme::parse(s).map_err(|e| common::invalid(cfg, t, key, s, e))?;
+        }
+    }
     if !(c.after_first_hit_s >= 0.0 && c.after_first_hit_s.is_finite()) {
         return Err(common::invalid(cfg, t, "after_first_hit_s", c.after_first_hit_s, "must be a non-negative time in seconds"));
     }
-    if c.print_every_s < c.late_dt_s {
-        return Err(common::invalid(cfg, t, "print_every_s", c.print_every_s, format!("must be at least late_dt_s = {}", c.late_dt_s)));
+    if let (Some(dt), None) = (c.late_dt_s, c.late_tol) {
+        if c.print_every_s < dt {
+            return Err(common::invalid(cfg, t, "print_every_s", c.print_every_s, format!("must be at least late_dt_s = {dt}")));
+        }
     }
     if let Some(n) = c.table2_trajectories {
-        if n < 2 || c.table2_dt_s.is_none() {
-            return Err(common::invalid(cfg, t, "table2_trajectories", n, "needs table2_dt_s and at least 2 trajectories"));
+        if n < 2 || (c.table2_dt_s.is_none() && c.table2_tol.is_none()) {
+            return Err(common::invalid(cfg, t, "table2_trajectories", n, "needs table2_dt_s or table2_tol and at least 2 trajectories"));
         }
     }
     let mut scenes = Vec::new();
@@ -114,10 +143,47 @@ fn work_dir(t: Tier, case: u32) -> PathBuf {
 
 const ROMAN: [&str; 4] = ["", "I", "II", "III"];
 
-pub const TABLE2_HEADER: &[&str] = &["case", "source", "observable", "unit", "mean", "sd", "se", "trajectories", "dt_s", "paper_mean", "paper_sd", "delta", "tolerance", "inside"];
+/// `dt_s` is NaN for adaptive runs, whose tolerance is `tol` (NaN for fixed steps).
+pub const TABLE2_HEADER: &[&str] = &["case", "source", "observable", "unit", "mean", "sd", "se", "trajectories", "dt_s", "paper_mean", "paper_sd", "delta", "tolerance", "inside", "scheme", "tol"];
 pub const TABLE3_HEADER: &[&str] = &[
     "case", "observable", "unit", "mean", "sd_pooled", "se", "trajectories", "samples", "dt_s", "until_s", "paper_mean", "paper_sd", "delta", "tolerance", "inside", "sd_ratio",
+    "scheme", "tol",
 ];
+
+/// How an ensemble steps: its scheme and a fixed step or an adaptive tolerance.
+#[derive(Debug, Clone)]
+struct Stepping {
+    scheme: String,
+    dt: Option<f64>,
+    tol: Option<f64>,
+    cell: f64,
+}
+
+impl Stepping {
+    /// The run options on `sc` to `until` (`first-hit` or a time).
+    fn config(&self, sc: &Scene, until: &str, seed: Option<u64>) -> Result<RunConfig> {
+        // A fixed step is needed to parse the scene's [run]; adaptive runs ignore it.
+        let mut rc = RunConfig::from_scene(sc, Some(&self.scheme), Some(self.dt.unwrap_or(1e-7)), Some(until), seed)?;
+        if let Some(tol) = self.tol {
+            rc.adaptive = Some(run::JetAdaptive::new(tol));
+            rc.path = run::JetPath::Tree { cell: self.cell };
+        }
+        Ok(rc)
+    }
+    /// `dt_s` and `tol` cells.
+    fn cells(&self) -> [String; 3] {
+        match self.tol {
+            Some(t) => [num(f64::NAN), self.scheme.clone(), num(t)],
+            None => [num(self.dt.unwrap_or(f64::NAN)), self.scheme.clone(), num(f64::NAN)],
+        }
+    }
+    fn describe(&self) -> String {
+        match self.tol {
+            Some(t) => format!("{} adaptive at tol {t}", self.scheme),
+            None => format!("{} at {} s", self.scheme, self.dt.unwrap_or(f64::NAN)),
+        }
+    }
+}
 
 /// Copy a CSV written by an ensemble into `w` with a leading `case` column; the header must
 /// match `header` (the library's columns, so a format change is caught here).
@@ -149,16 +215,18 @@ const PROFILES: &[&str] = &[
 ];
 
 /// Table 2 rows of one case from first hits `hits` (`source`: which ensemble).
-fn table2_rows(w: &mut CsvOut, case: u32, source: &str, dt: f64, hits: &[(u64, run::FirstHit, f64)]) -> Result<()> {
+fn table2_rows(w: &mut CsvOut, case: u32, source: &str, st: &Stepping, hits: &[(u64, run::FirstHit, f64)]) -> Result<()> {
+    let [dt, scheme, tol_step] = st.cells();
     let published = &TABLE2.iter().find(|r| r.0 == case).context("case")?.1;
     for pb in published {
         let v: Vec<f64> = hits.iter().filter_map(|h| pb.of_first_hit(&h.1)).collect();
         let s = run::mean_sd(&v);
         let tol = paper::table2_tolerance(pb.sd, s.se);
+        let tol_cell = &tol_step;
         let d = s.mean - pb.mean;
         w.row([
-            case.to_string(), source.to_string(), pb.observable.into(), pb.unit.into(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), num(dt),
-            num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(),
+            case.to_string(), source.to_string(), pb.observable.into(), pb.unit.into(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), dt.clone(),
+            num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(), scheme.clone(), tol_cell.clone(),
         ])?;
     }
     Ok(())
@@ -177,13 +245,15 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
     let mut fib = CsvOut::create(ctx.data_file("jet_paper_fibre_radius.csv"), &with_case(FIBRE))?;
     let mut prof = CsvOut::create(ctx.data_file("jet_paper_profiles.csv"), &with_case(PROFILES))?;
     let mut details = Vec::new();
+    let cell = c.tree_cell_s.unwrap_or(1e-9);
+    let late_st = Stepping { scheme: c.late_scheme.clone().unwrap_or_else(|| "legacy-jetspin".into()), dt: c.late_dt_s, tol: c.late_tol, cell };
     for (case, sc) in &plan.scenes {
         let case = *case;
         let dir = work_dir(t, case);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let mut rc = RunConfig::from_scene(sc, Some("legacy-jetspin"), Some(c.late_dt_s), Some(&c.late_until_s.to_string()), c.seed)?;
+        let mut rc = late_st.config(sc, &c.late_until_s.to_string(), c.seed)?;
         rc.print_every = c.print_every_s;
-        eprintln!("   case {} late: {} trajectories to {} s at {} s ({})", ROMAN[case as usize], c.trajectories, c.late_until_s, c.late_dt_s, dir.display());
+        eprintln!("   case {} late: {} trajectories to {} s, {} ({})", ROMAN[case as usize], c.trajectories, c.late_until_s, late_st.describe(), dir.display());
         let start = std::time::Instant::now();
         let res = run::ensemble_with(sc, &rc, c.trajectories, &dir, EnsembleOutputs { series: true }, &|| eprint!("."))?;
         eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
@@ -193,7 +263,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         }
         // Table 2 rows from the late runs now; from the first-hit ensembles (below) after every
         // case's late runs, so the late results are complete first.
-        table2_rows(&mut t2, case, "late-runs", rc.dt, &res.hits)?;
+        table2_rows(&mut t2, case, "late-runs", &late_st, &res.hits)?;
         let published3 = &TABLE3.iter().find(|r| r.0 == case).context("case")?.1;
         let rows = late.stationary_rows();
         for pb in published3 {
@@ -202,9 +272,10 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             };
             let tol = paper::table3_tolerance(pb.sd, se);
             let d = mean - pb.mean;
+            let [dt, scheme, tol_step] = late_st.cells();
             t3.row([
-                case.to_string(), pb.observable.into(), unit.into(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string(), num(rc.dt), num(c.late_until_s),
-                num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(), num(sd / pb.sd),
+                case.to_string(), pb.observable.into(), unit.into(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string(), dt, num(c.late_until_s),
+                num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(), num(sd / pb.sd), scheme, tol_step,
             ])?;
         }
         append_csv(&mut series, &dir.join("mean_series.csv"), case, run::MEAN_SERIES_HEADER)?;
@@ -245,17 +316,18 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             "late_samples": late.samples,
         }));
     }
-    if let Some(dt2) = c.table2_dt_s {
+    if c.table2_dt_s.is_some() || c.table2_tol.is_some() {
+        let st2 = Stepping { scheme: c.table2_scheme.clone().unwrap_or_else(|| "legacy-jetspin".into()), dt: c.table2_dt_s, tol: c.table2_tol, cell };
         let n2 = c.table2_trajectories.unwrap_or(c.trajectories);
         for (case, sc) in &plan.scenes {
-            let rc2 = RunConfig::from_scene(sc, Some("legacy-jetspin"), Some(dt2), Some("first-hit"), c.seed)?;
+            let rc2 = st2.config(sc, "first-hit", c.seed)?;
             let d2 = work_dir(t, *case).join("table2");
             std::fs::create_dir_all(&d2).with_context(|| format!("cannot create {}", d2.display()))?;
-            eprintln!("   case {} Table 2: {n2} trajectories to the first hit at {dt2} s", ROMAN[*case as usize]);
+            eprintln!("   case {} Table 2: {n2} trajectories to the first hit, {}", ROMAN[*case as usize], st2.describe());
             let start = std::time::Instant::now();
             let r2 = run::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
             eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
-            table2_rows(&mut t2, *case, "first-hit", dt2, &r2.hits)?;
+            table2_rows(&mut t2, *case, "first-hit", &st2, &r2.hits)?;
             t2.flush()?;
         }
     }
@@ -271,7 +343,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         config: cfg.meta(t),
         seeds: serde_json::json!({ "per_case": seeds, "trajectory_i": "trajectory i of a case sees the noise and nozzle phase of global index i" }),
         files,
-        extra: serde_json::json!({ "cases": details, "scheme": "legacy-jetspin", "stop_table2": format!("{:?}", Stop::FirstHit { max_time: 1.0 }) }),
+        extra: serde_json::json!({ "cases": details, "late": late_st.describe(), "stop_table2": format!("{:?}", Stop::FirstHit { max_time: 1.0 }) }),
     })
 }
 
@@ -291,6 +363,20 @@ struct T2 {
     delta: f64,
     tolerance: f64,
     inside: bool,
+    #[serde(default)]
+    scheme: String,
+    #[serde(default = "nan")]
+    tol: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// The step cell of a table row: `Δt` or `tol T` (adaptive).
+fn step_cell(scheme: &str, dt: f64, tol: f64) -> String {
+    let s = if scheme.is_empty() { "legacy-jetspin" } else { scheme };
+    if tol.is_finite() { format!("{s}, tol {tol:e}") } else { format!("{s}, {dt:e}") }
 }
 
 #[derive(Debug, Deserialize)]
@@ -311,6 +397,10 @@ struct T3 {
     tolerance: f64,
     inside: bool,
     sd_ratio: f64,
+    #[serde(default)]
+    scheme: String,
+    #[serde(default = "nan")]
+    tol: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -351,22 +441,22 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
     // The tables as markdown.
     let mut md = String::from("# The paper's Tables 2 and 3 (`experiments/jet_paper.rs`)\n\n");
     md.push_str("Ours: mean ± SD (SE) over the trajectories; paper: mean ± its bar. `inside`: |Δ| ≤ tolerance (`jetsde::jet::paper`).\n\n");
-    md.push_str("## Table 2 (first hit)\n\n| case | source | Δt (s) | N | observable | ours | paper | Δ | tolerance | inside |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("## Table 2 (first hit)\n\n| case | source | scheme, Δt (s) or tol | N | observable | ours | paper | Δ | tolerance | inside |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &t2 {
         let (k, u) = scale(&r.unit);
         let m = k * r.mean;
         md.push_str(&format!(
-            "| {} | {} | {:e} | {} | {} ({u}) | {} ± {} ({}) | {} ± {} | {} | {} | {} |\n",
-            ROMAN[r.case as usize], r.source, r.dt_s, r.trajectories, r.observable, fmt(m), fmt(k * r.sd), fmt(k * r.se), fmt(k * r.paper_mean), fmt(k * r.paper_sd),
+            "| {} | {} | {} | {} | {} ({u}) | {} ± {} ({}) | {} ± {} | {} | {} | {} |\n",
+            ROMAN[r.case as usize], r.source, step_cell(&r.scheme, r.dt_s, r.tol), r.trajectories, r.observable, fmt(m), fmt(k * r.sd), fmt(k * r.se), fmt(k * r.paper_mean), fmt(k * r.paper_sd),
             fmt(k * r.delta), fmt(k * r.tolerance), if r.inside { "yes" } else { "**no**" }
         ));
     }
-    md.push_str("\n## Table 3 (stationary regime; SD = pooled samples, the paper's \"standard deviation of distribution\")\n\n| case | Δt (s) | until (s) | N | samples | observable | ours | paper | Δ | tolerance | inside | SD ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## Table 3 (stationary regime; SD = pooled samples, the paper's \"standard deviation of distribution\")\n\n| case | scheme, Δt (s) or tol | until (s) | N | samples | observable | ours | paper | Δ | tolerance | inside | SD ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &t3 {
         let (k, u) = scale(&r.unit);
         md.push_str(&format!(
-            "| {} | {:e} | {} | {} | {} | {} ({u}) | {} ± {} ({}) | {} ± {} | {} | {} | {} | {:.2} |\n",
-            ROMAN[r.case as usize], r.dt_s, r.until_s, r.trajectories, r.samples, r.observable, fmt(k * r.mean), fmt(k * r.sd_pooled), fmt(k * r.se), fmt(k * r.paper_mean),
+            "| {} | {} | {} | {} | {} | {} ({u}) | {} ± {} ({}) | {} ± {} | {} | {} | {} | {:.2} |\n",
+            ROMAN[r.case as usize], step_cell(&r.scheme, r.dt_s, r.tol), r.until_s, r.trajectories, r.samples, r.observable, fmt(k * r.mean), fmt(k * r.sd_pooled), fmt(k * r.se), fmt(k * r.paper_mean),
             fmt(k * r.paper_sd), fmt(k * r.delta), fmt(k * r.tolerance), if r.inside { "yes" } else { "**no**" }, r.sd_ratio
         ));
     }

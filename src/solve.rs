@@ -411,7 +411,8 @@ fn integrate<M: Sde, E: Events<M>>(
         }
         let mut cap = t_end;
         if let Some(ts) = observer.next_time() {
-            if ts > t && ts < cap {
+            // An output time within 1e-9·h of the end is the end (no sliver step after it).
+            if ts > t && ts < cap - 1e-9 * h_prop {
                 cap = ts;
             }
         }

@@ -55,7 +55,8 @@ pub struct JetRecorder<'a, 'c> {
     series: Option<CsvOut>,
     print_every: f64,
     print_every_steps: u64,
-    next_print: f64,
+    /// Index `k` of the next print time `k·print_every` (adaptive runs).
+    print_next: u64,
     acc_lambda: f64,
     acc_vn: f64,
     acc_n: u64,
@@ -144,7 +145,7 @@ impl<'a, 'c> JetRecorder<'a, 'c> {
             series: files.series.map(|f| CsvOut::create(f, SERIES_HEADER)).transpose()?,
             print_every: files.print_every,
             print_every_steps: ((files.print_every / dt).round() as u64).max(1),
-            next_print: files.print_every,
+            print_next: 1,
             acc_lambda: 0.0,
             acc_vn: 0.0,
             acc_n: 0,
@@ -195,7 +196,7 @@ impl Observer<JetModel, StepEvents> for JetRecorder<'_, '_> {
         if self.sampling != Sampling::Adaptive {
             return None;
         }
-        let print = self.series.as_ref().map(|_| self.next_print);
+        let print = self.series.as_ref().map(|_| self.print_next as f64 * self.print_every);
         let snap = self.snap_dir.as_ref().map(|_| self.snap_next as f64 * self.snap_every_s);
         match (print, snap) {
             (Some(a), Some(b)) => Some(a.min(b)),
@@ -322,9 +323,9 @@ impl Observer<JetModel, StepEvents> for JetRecorder<'_, '_> {
         let due = match self.sampling {
             Sampling::Fixed(_) => steps % self.print_every_steps == 0,
             Sampling::Adaptive => {
-                let d = t >= self.next_print * (1.0 - 1e-12);
-                while self.next_print <= t * (1.0 + 1e-12) {
-                    self.next_print += self.print_every;
+                let d = t >= self.print_next as f64 * self.print_every * (1.0 - 1e-12);
+                while self.print_next as f64 * self.print_every <= t * (1.0 + 1e-12) {
+                    self.print_next += 1;
                 }
                 d
             }
