@@ -750,10 +750,13 @@ fn kinetic_split_adds_up_to_the_drift() {
     for i in [9, 10, 11, 30, 31, 32, 45] {
         assert_eq!(y[i].to_bits(), x[i].to_bits(), "frozen bead 4, component {i}");
     }
-    // Kelvin–Voigt has no split: baoab-j takes its documented fallback.
+    // Kelvin–Voigt has no split: baoab-j is refused, naming it.
     let mut kv = scene("no-air-jet.toml");
     kv.spec.forces.viscoelastic = Some(ViscoelasticTable { model: StressModel::KelvinVoigt });
-    assert!(JetModel::with_beads(&kv, 1, 0, 3).unwrap().0.kinetic().is_none());
+    let kvm = JetModel::with_beads(&kv, 1, 0, 3).unwrap().0;
+    assert!(kvm.kinetic().is_none());
+    let e = jetsde::scheme::build(&kvm, SchemeName::BaoabJ, "kelvin-voigt jet").err().expect("baoab-j refused without a split").to_string();
+    assert!(e.contains("kinetic") && e.contains("kelvin-voigt jet"), "{e}");
 }
 
 /// The exponential stress update is exact for exponential stretch: `baoab-j` through the

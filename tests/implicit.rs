@@ -152,6 +152,7 @@ fn theta_names_round_trip() {
 #[test]
 fn implicit_matrix_runs_deterministically_or_refuses() {
     let mut ran = 0;
+    let mut no_split_refusals = 0;
     for p in catalogue::all() {
         let info = p.info();
         let kind = p.noise_kind();
@@ -176,14 +177,20 @@ fn implicit_matrix_runs_deterministically_or_refuses() {
                 Err(Error::Incompatible { scheme, problem, reason }) => {
                     assert_eq!(scheme, s.to_string());
                     assert_eq!(problem, info.name);
-                    assert!(!declared, "{s} refuses {} despite declaring {kind:?}: {reason}", info.name);
+                    // BAOAB-J also needs a kinetic split, which a declared noise kind does
+                    // not promise: it refuses additive problems without one, by name.
+                    let no_split = s == SchemeName::BaoabJ && reason.contains("kinetic");
+                    no_split_refusals += no_split as usize;
+                    assert!(!declared || no_split, "{s} refuses {} despite declaring {kind:?}: {reason}", info.name);
                 }
                 Err(e) => panic!("unexpected error for {s} on {}: {e}", info.name),
             }
         }
     }
-    // 13 problems × 7 schemes, minus BAOAB-J on the 3 non-additive ones, trapezoidal on kubo.
-    assert_eq!(ran, 13 * 7 - 3 - 1);
+    // 13 problems × 7 schemes, minus BAOAB-J on the 3 non-additive ones and on the additive
+    // ones without a kinetic split (maxwell, double well), trapezoidal on kubo.
+    assert_eq!(no_split_refusals, 2, "BAOAB-J refusals for want of a split");
+    assert_eq!(ran, 13 * 7 - 3 - no_split_refusals - 1);
 }
 
 /// θ-Milstein is θ-EM bit for bit on additive noise (its correction vanishes), and differs on
@@ -261,7 +268,13 @@ fn declared_drift_evaluations_are_the_real_ones() {
     // solve() sums the per-step counts.
     let p = DoubleWell::standard();
     let bare = Bare::new(&p);
-    for s in [SchemeName::ThetaEm(Theta::HALF), SchemeName::Trapezoidal15, SchemeName::BaoabJ] {
+    // BAOAB-J is refused on a model without a kinetic split (never a silent other algorithm).
+    match scheme::build(&bare, SchemeName::BaoabJ, "bare") {
+        Err(Error::Incompatible { reason, .. }) => assert!(reason.contains("kinetic"), "{reason}"),
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("baoab-j built on a model without a kinetic split"),
+    }
+    for s in [SchemeName::ThetaEm(Theta::HALF), SchemeName::Trapezoidal15] {
         bare.evals.store(0, Ordering::Relaxed);
         let mut sch = scheme::build(&bare, s, "bare").unwrap();
         let mut path = GridPath::new(0.0, 1.0 / 64.0, trajectory_key(1, 0), &[0]).unwrap();

@@ -1002,8 +1002,8 @@ impl Sde for JetModel {
 
     fn kinetic(&self) -> Option<&dyn KineticSplit> {
         // Kelvin–Voigt's stress rate reads the accelerations, so there is neither a
-        // velocity-independent B part nor an exponential A update for it: BAOAB-J then takes
-        // its documented fallback (the whole drift as the D flow, explicit midpoint).
+        // velocity-independent B part nor an exponential A update for it: BAOAB-J is then
+        // refused when it is built (Error::Incompatible).
         if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) { None } else { Some(self) }
     }
 }

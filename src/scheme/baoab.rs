@@ -14,11 +14,11 @@
 //! Sub-flow times: `A, D` over `[t, t + h/2]` before N and over `[t + h/2, t + h]` after it;
 //! `a_B` at `t` and `t + h`.
 //!
-//! **Without a kinetic split** (models that do not implement it) the whole drift is the D
-//! flow, advanced by the explicit midpoint rule: `D(h/2) N(h) D(h/2)`, a Strang splitting of
-//! drift and noise (strong 1 / weak 2 for additive noise, order 2 on ODEs, 4 drift
-//! evaluations per step). It is there so that the scheme runs on every additive problem; it
-//! has none of the stiffness benefits of an exact dissipative flow.
+//! # Requirements
+//! Additive noise and a model with a kinetic split ([`crate::sde::Sde::kinetic`]). Without
+//! one the scheme is **refused** when it is built ([`crate::Error::Incompatible`], naming
+//! the model): another algorithm under the name BAOAB-J (a midpoint split of the whole drift,
+//! as an earlier version silently ran) would give the user something they did not ask for.
 //!
 //! # Orders
 //! Additive noise: strong 1 (the position noise is `(h/2)bΔW` instead of `bΔZ`), weak 2
@@ -39,6 +39,7 @@
 //! Leimkuhler & Matthews, AMRX 2013; methods.md §1.11 (BAOAB-J, proposed there).
 
 use super::{Scheme, SchemeMeta};
+use crate::error::{Error, Result};
 use crate::sde::{AdditiveNoise, NoiseKind, Sde};
 
 /// Metadata.
@@ -53,7 +54,7 @@ pub static META: SchemeMeta = SchemeMeta {
     weak_diagonal: None,
     weak_general: None,
     ode_order: 2.0,
-    drift_evals: "1 conservative-force evaluation (FSAL; 2 on a first step); 4 without a kinetic split",
+    drift_evals: "1 conservative-force evaluation (FSAL; 2 on a first step)",
     needs_dz: false,
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive],
@@ -67,36 +68,23 @@ pub struct BaoabJ {
     x_end: Vec<f64>,
     t_end: f64,
     fsal: bool,
-    a: Vec<f64>,
-    xm: Vec<f64>,
     evals: usize,
+    /// The model had no kinetic split at a step.
+    failed: bool,
 }
 
 impl BaoabJ {
-    /// Cache for `model`.
-    pub fn new<M: Sde>(model: &M) -> Self {
+    /// Cache for `model`, or [`Error::Incompatible`] if the model has no kinetic split.
+    pub fn new<M: Sde>(model: &M) -> Result<Self> {
+        if model.kinetic().is_none() {
+            return Err(super::incompatible(
+                super::SchemeName::BaoabJ,
+                "BAOAB-J needs the model's kinetic (Langevin) split of the drift, and this model has none; \
+                 use sra3, sra1 or heun-weak2 for additive noise (or imex on the jet)",
+            ));
+        }
         let d = model.dim();
-        BaoabJ {
-            acc: vec![0.0; d],
-            x_end: vec![0.0; d],
-            t_end: f64::NAN,
-            fsal: false,
-            a: vec![0.0; d],
-            xm: vec![0.0; d],
-            evals: if model.kinetic().is_some() { 1 } else { 4 },
-        }
-    }
-
-    /// Explicit midpoint step of the whole drift over `[t, t + s]` (the fallback D flow).
-    fn midpoint<M: Sde>(&mut self, model: &M, t: f64, s: f64, x: &mut [f64]) {
-        model.drift(t, x, &mut self.a);
-        for i in 0..x.len() {
-            self.xm[i] = x[i] + 0.5 * s * self.a[i];
-        }
-        model.drift(t + 0.5 * s, &self.xm, &mut self.a);
-        for i in 0..x.len() {
-            x[i] += s * self.a[i];
-        }
+        Ok(BaoabJ { acc: vec![0.0; d], x_end: vec![0.0; d], t_end: f64::NAN, fsal: false, evals: 1, failed: false })
     }
 }
 
@@ -115,10 +103,9 @@ where
         let half = 0.5 * h;
         let b = model.diffusion();
         let Some(k) = model.kinetic() else {
-            self.midpoint(model, t, half, x);
-            b.add_scaled(dw, 1.0, x);
-            self.midpoint(model, t + half, half, x);
-            self.evals = 4;
+            // `new` refused such a model; a model whose split disappeared since is an error.
+            self.failed = true;
+            self.evals = 0;
             return;
         };
         self.evals = 0;
@@ -149,5 +136,8 @@ where
         self.x_end.copy_from_slice(x);
         self.t_end = t + h;
         self.fsal = true;
+    }
+    fn take_failure(&mut self) -> Option<Error> {
+        std::mem::take(&mut self.failed).then(|| super::incompatible(super::SchemeName::BaoabJ, "the model lost its kinetic split after the scheme was built"))
     }
 }

@@ -366,7 +366,7 @@ where
         SchemeName::ThetaMilstein(t) => Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value()))),
         SchemeName::Ssbe => Box::new(implicit::Ssbe::new(model)),
         SchemeName::Trapezoidal15 => Box::new(trapezoidal15::TrapezoidalAdditive::new(model)),
-        SchemeName::BaoabJ => Box::new(baoab::BaoabJ::new(model)),
+        SchemeName::BaoabJ => Box::new(baoab::BaoabJ::new(model)?),
     })
 }
 
