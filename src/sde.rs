@@ -4,13 +4,12 @@
 //! ([`Sde::Diffusion`]). Schemes state what they need as trait bounds on that type
 //! ([`AdditiveNoise`], [`DiagonalNoise`], [`MilsteinCorrection`]), so an impossible pairing
 //! does not compile. When names arrive at run time (CLI, scene files), each diffusion type
-//! builds the schemes it supports by name ([`Diffusion::build_scheme`]) and answers
-//! [`Error::Incompatible`](crate::Error::Incompatible) for the rest. The capability lives on the diffusion type rather
-//! than on the model because two model impls differing only in an associated type conflict
-//! (E0119).
-
-use crate::error::Result;
-use crate::scheme::{self, Scheme, SchemeName};
+//! tells a [`NoiseVisitor`] which structure it has ([`Diffusion::accept`]) — double
+//! dispatch: the scheme registry is such a visitor and builds the schemes that structure
+//! supports by name, answering [`Error::Incompatible`](crate::Error::Incompatible) for the
+//! rest. So this module knows nothing of schemes (the registry imports it, not the other way
+//! round). The capability lives on the diffusion type rather than on the model because two
+//! model impls differing only in an associated type conflict (E0119).
 
 /// Noise structure of a model, as data (for listings, tables and expected orders).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -36,6 +35,15 @@ impl NoiseKind {
             NoiseKind::General => "general",
         }
     }
+}
+
+/// Structure of a problem, which fixes the orders a scheme should show on it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Structure {
+    /// Noise kind.
+    pub noise: NoiseKind,
+    /// Linear drift (strong order 2 for the 1.5 schemes under additive noise).
+    pub linear: bool,
 }
 
 /// Grouping of the noise columns for the grouped Platen form (methods.md §1.4.4).
@@ -187,8 +195,30 @@ pub trait Diffusion: Sync + Sized {
     /// `out += Σ_j b^j(t, x) dw_j`.
     fn apply(&self, t: f64, x: &[f64], dw: &[f64], out: &mut [f64]);
 
-    /// Build the named scheme for a model with this diffusion, or explain why it cannot be.
-    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>>;
+    /// Tell `visitor` which noise structure a model `M` with this diffusion has, by calling
+    /// the one visitor method whose bounds this type meets (double dispatch on the type).
+    fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output;
+}
+
+/// What a run-time caller does with each noise structure ([`Diffusion::accept`]): the scheme
+/// registry builds a named scheme (`crate::scheme::build`). Each method may assume the bounds
+/// it names, which the accepting diffusion type proves.
+pub trait NoiseVisitor<M: Sde> {
+    /// The result.
+    type Output;
+    /// Additive (constant) noise, or none.
+    fn additive(self, model: &M) -> Self::Output
+    where
+        M::Diffusion: AdditiveNoise + MilsteinCorrection;
+    /// Diagonal noise.
+    fn diagonal(self, model: &M) -> Self::Output
+    where
+        M::Diffusion: DiagonalNoise + MilsteinCorrection;
+    /// General (state-dependent, non-diagonal) noise with the Milstein correction for
+    /// scalar noise; `scalar_only_milstein`: the correction is valid only for `m = 1`.
+    fn general(self, model: &M, scalar_only_milstein: bool) -> Self::Output
+    where
+        M::Diffusion: MilsteinCorrection;
 }
 
 /// Additive noise: a constant matrix `B`.
@@ -289,8 +319,8 @@ impl Diffusion for ConstantNoise {
     fn apply(&self, _t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
         self.add_scaled(dw, 1.0, out);
     }
-    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
-        scheme::build_additive(model, name)
+    fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output {
+        visitor.additive(model)
     }
 }
 
@@ -340,8 +370,8 @@ impl Diffusion for LinearDiagonalNoise {
             out[k] += self.mu[k] * x[k] * dw[k];
         }
     }
-    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
-        scheme::build_diagonal(model, name)
+    fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output {
+        visitor.diagonal(model)
     }
 }
 
@@ -409,21 +439,15 @@ impl Diffusion for LinearNoise {
             self.mat_vec_add(j, x, w, out);
         }
     }
-    fn build_scheme<M: Sde<Diffusion = Self>>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>> {
-        if name == SchemeName::Milstein && model.diffusion().noise_dim() != 1 {
-            return Err(scheme::incompatible(
-                name,
-                "Milstein on general noise with several Wiener components needs Lévy areas; \
-                 only scalar noise (m = 1) is supported",
-            ));
-        }
-        scheme::build_general(model, name)
+    fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output {
+        // The Milstein correction of several non-commuting G_j needs Lévy areas.
+        visitor.general(model, true)
     }
 }
 
 impl MilsteinCorrection for LinearNoise {
     /// Scalar noise: `L^1 b = G (G x)`, correction `½ G² x ((ΔW)² − h)`.
-    /// Only valid for `m = 1` (enforced by [`Diffusion::build_scheme`]).
+    /// Only valid for `m = 1` (enforced by the registry: [`NoiseVisitor::general`]).
     fn add_milstein(&self, _t: f64, x: &[f64], dw: &[f64], h: f64, out: &mut [f64]) {
         debug_assert_eq!(self.mats.len(), 1);
         let d = self.d;

@@ -19,14 +19,7 @@ use crate::error::{Error, Result};
 use crate::sde::{Diffusion, NoiseKind, Sde};
 pub use linear::{LinearForm, Moments};
 
-/// Structure of a problem, which fixes the orders a scheme should show on it.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Structure {
-    /// Noise kind.
-    pub noise: NoiseKind,
-    /// Linear drift (strong order 2 for the 1.5 schemes under additive noise).
-    pub linear: bool,
-}
+pub use crate::sde::Structure;
 
 /// How strong errors are measured on a problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

@@ -27,7 +27,7 @@ pub mod sra3;
 pub mod trapezoidal15;
 
 use crate::error::{Error, Result};
-use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, MilsteinCorrection, NoiseKind, Sde};
+use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, MilsteinCorrection, NoiseKind, NoiseVisitor, Sde};
 
 /// The parameter θ ∈ [0, 1] of the θ-schemes (stored by its bit pattern, so that scheme names
 /// stay `Copy + Eq + Hash`).
@@ -255,7 +255,7 @@ pub struct SchemeMeta {
 
 impl SchemeMeta {
     /// Expected strong order on a problem with this structure.
-    pub fn expected_strong(&self, s: &crate::catalogue::Structure) -> Option<f64> {
+    pub fn expected_strong(&self, s: &crate::sde::Structure) -> Option<f64> {
         match s.noise {
             NoiseKind::None => Some(self.ode_order),
             NoiseKind::Additive if s.linear => self.strong_additive_linear,
@@ -266,7 +266,7 @@ impl SchemeMeta {
     }
 
     /// Expected weak order on a problem with this structure.
-    pub fn expected_weak(&self, s: &crate::catalogue::Structure) -> Option<f64> {
+    pub fn expected_weak(&self, s: &crate::sde::Structure) -> Option<f64> {
         match s.noise {
             NoiseKind::None => Some(self.ode_order),
             NoiseKind::Additive => self.weak_additive,
@@ -421,9 +421,42 @@ where
     }
 }
 
+/// The registry as a [`NoiseVisitor`]: the diffusion type picks the `build_*` list of its
+/// structure.
+struct Builder(SchemeName);
+
+impl<M: Sde> NoiseVisitor<M> for Builder {
+    type Output = Result<Box<dyn Scheme<M>>>;
+    fn additive(self, model: &M) -> Self::Output
+    where
+        M::Diffusion: AdditiveNoise + MilsteinCorrection,
+    {
+        build_additive(model, self.0)
+    }
+    fn diagonal(self, model: &M) -> Self::Output
+    where
+        M::Diffusion: DiagonalNoise + MilsteinCorrection,
+    {
+        build_diagonal(model, self.0)
+    }
+    fn general(self, model: &M, scalar_only_milstein: bool) -> Self::Output
+    where
+        M::Diffusion: MilsteinCorrection,
+    {
+        if scalar_only_milstein && self.0 == SchemeName::Milstein && model.diffusion().noise_dim() != 1 {
+            return Err(incompatible(
+                self.0,
+                "Milstein on general noise with several Wiener components needs Lévy areas; \
+                 only scalar noise (m = 1) is supported",
+            ));
+        }
+        build_general(model, self.0)
+    }
+}
+
 /// Build scheme `name` for `model`, naming the problem in an incompatibility error.
 pub fn build<M: Sde>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
-    M::Diffusion::build_scheme(model, name).map_err(|e| match e {
+    M::Diffusion::accept(model, Builder(name)).map_err(|e| match e {
         Error::Incompatible { scheme, reason, .. } => Error::Incompatible {
             scheme,
             problem: problem.to_string(),
