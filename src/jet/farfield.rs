@@ -61,7 +61,9 @@
 
 use std::sync::Mutex;
 
-use super::coulomb::{CoulombLaw, SimdPath, TINY_R2, inv_square_segment};
+use super::coulomb::lanes::{SimdPath, TINY_R2};
+use super::coulomb::segment::inv_square_segment;
+use super::params::CoulombLaw;
 use crate::error::{Error, Result};
 
 /// Most points in a leaf: the fastest of 8, 16, 32, 64 on the study's helix at N = 2000,
