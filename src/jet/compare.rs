@@ -167,11 +167,10 @@ fn rms_position(model: &JetModel, a: &[f64], b: &[f64]) -> f64 {
     ((0..3 * n).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
+/// Mean and 95 % half-width `1.96·SE`.
 fn mean_ci(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = if v.len() > 1 { v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
-    (mean, 1.96 * (var / n).sqrt())
+    let (mean, se) = crate::study::mean_se(v);
+    (mean, 1.96 * se)
 }
 
 /// Run the comparison on `scene`; `progress` is called after each path.

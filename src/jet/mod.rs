@@ -3,8 +3,10 @@
 //!
 //! Parameters and conventions ([`params`]), scene files ([`scene`]), the drift and its
 //! terms ([`model`], [`coulomb`]), JETSPIN's scheme ([`legacy`]) and the implicit one
-//! ([`imex`]), runs and ensembles with their events ([`run`]), observables
-//! ([`observables`], [`export`]), the stability guard ([`diagnose`]), the scheme comparison
+//! ([`imex`]), runs and ensembles ([`run`]) through the one time loop
+//! ([`crate::solve::solve_events`]) with the jet's events ([`events`]) and observers
+//! ([`record`]), the `[outputs]` table ([`outputs`]), observables ([`observables`],
+//! [`export`]), the stability guard ([`diagnose`]), the scheme comparison
 //! ([`compare`]), JETSPIN input import ([`import`]) and the paper's published tables
 //! ([`paper`]).
 
@@ -21,6 +23,7 @@ pub mod legacy;
 pub mod model;
 pub mod mts;
 pub mod observables;
+pub mod outputs;
 pub mod paper;
 pub mod params;
 pub mod record;

@@ -31,10 +31,101 @@ use std::path::{Path, PathBuf};
 use super::events::StepEvents;
 use super::model::JetModel;
 use super::observables::{Impacts, Late, OutputsTable};
-use super::run::{FirstHit, SERIES_HEADER, Snapshot, StepCheck, snapshot};
 use crate::error::{Error, Result};
 use crate::observe::Observer;
 use crate::report::{CsvOut, num};
+
+/// Time-series columns.
+pub const SERIES_HEADER: &[&str] = &[
+    "t", "n", "x_lead", "y_lead", "z_lead", "yz", "speed_lead", "lambda", "tortuosity", "theta_paper_deg", "theta_full_deg",
+    "lambda_mean", "vn_mean", "vc_mean", "rc_mean", "removed", "stress_lead_pa",
+];
+
+/// The first contact with the collector (paper Table 2).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FirstHit {
+    /// Contact time of the **leading bead** (the jet's tip, JETSPIN's first bead `i0`),
+    /// located inside the step (s): model.md §4.12 defines t_first, v_jet and Λ by that bead.
+    /// When the tip is curled back, another bead can touch the collector earlier (it freezes
+    /// there, model.md §4.7); that earlier time is [`t_any`](Self::t_any). In the paper's case
+    /// II about two trajectories in three do so, 0.05–0.1 ms before their tip arrives and at
+    /// ~0.8 m/s more speed, so the two definitions differ by far more than the paper's bars.
+    pub t_first: f64,
+    /// The first contact of any bead with the collector (s), `≤ t_first`.
+    pub t_any: f64,
+    /// Impact speed |v| of the first bead (m/s), its velocity at the end of the contact step
+    /// (JETSPIN stores the velocity after the step as the impact velocity, model.md §4.5).
+    pub v_jet: f64,
+    /// Its x component (normal to the collector) (m/s).
+    pub v_jet_x: f64,
+    /// Jet length λ at the end of the contact step (m).
+    pub lambda: f64,
+    /// Tortuosity Λ = λ / |r_first| at the end of the contact step.
+    pub tortuosity: f64,
+    /// Impact point (y, z) (m).
+    pub y: f64,
+    /// Impact point z (m).
+    pub z: f64,
+}
+
+/// Observables of the current state.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Snapshot {
+    /// Time (s).
+    pub t: f64,
+    /// Jet beads (frozen and pending included, nozzle excluded): JETSPIN's `n`.
+    pub n: usize,
+    /// Leading bead position (m).
+    pub lead: [f64; 3],
+    /// Leading bead speed (m/s).
+    pub lead_speed: f64,
+    /// Stress σ of the leading bead's element (Pa): JETSPIN's `st`.
+    pub lead_stress: f64,
+    /// Distance of the leading bead from the x axis (m): JETSPIN's `yz`.
+    pub yz: f64,
+    /// Jet length λ = Σ |r_k − r_{k−1}| from the leading bead to the nozzle point (m).
+    pub lambda: f64,
+    /// Tortuosity Λ = λ / |r_lead|.
+    pub tortuosity: f64,
+    /// Θ as the paper's formula writes it, `atan(yz/|x|)` (degrees): the half angle.
+    pub theta_paper_deg: f64,
+    /// The full cone aperture `2 atan(yz/|x|)` (degrees): JETSPIN's `angl`, the paper's
+    /// Table 3 values.
+    pub theta_full_deg: f64,
+}
+
+/// Observables of `x` at `t`.
+pub fn snapshot(model: &JetModel, x: &[f64], t: f64) -> Snapshot {
+    let n = model.n();
+    let r0 = model.nozzle.position(t);
+    let lead = JetModel::r(x, n);
+    let mut lambda = 0.0;
+    let mut prev = r0;
+    for k in 1..=n {
+        let r = JetModel::r(x, k);
+        lambda += (r - prev).norm();
+        prev = r;
+    }
+    let yz = (lead.y * lead.y + lead.z * lead.z).sqrt();
+    let half = (yz / lead.x.abs()).atan().to_degrees();
+    Snapshot {
+        t,
+        n: n + model.pending.is_some() as usize,
+        lead: [lead.x, lead.y, lead.z],
+        lead_speed: JetModel::v(x, n, n).norm(),
+        lead_stress: x[6 * n + n - 1],
+        yz,
+        lambda,
+        tortuosity: lambda / lead.norm(),
+        theta_paper_deg: half,
+        theta_full_deg: 2.0 * half,
+    }
+}
+
+/// A per-step check for [`super::run::run_guarded`]: `(model, t0, t1, x0, x1)` after each step from `x0`
+/// at `t0` to `x1` at `t1`, before the finiteness check and the events (so `x0`, `x1` and the
+/// model share one bead set); an error stops the run with that error.
+pub type StepCheck<'a> = dyn FnMut(&JetModel, f64, f64, &[f64], &[f64]) -> Result<()> + Send + 'a;
 
 /// How the observer counts: in steps of a fixed `dt`, or in time on an adaptive mesh.
 #[derive(Debug, Clone, Copy, PartialEq)]

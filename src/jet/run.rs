@@ -1,14 +1,16 @@
-//! Running a jet: the fixed-step loop with the nozzle and collector events between steps
-//! (model.md §4.7–§4.9), the observables, and incremental CSV output.
+//! Running a jet: the run options ([`RunConfig`], [`JetScheme`], [`JetPath`],
+//! [`JetAdaptive`]), one trajectory ([`run`]) and ensembles ([`ensemble`]).
 //!
-//! Per step: one scheme step on the fixed-size state; a non-finite state stops the run with
-//! the bead and block named; then, in JETSPIN's order, the insertion test (create the
-//! pending bead at `1.5 l_step`, release it at `2 l_step`) and the collector (freeze every bead
-//! with `x ≥ h`, locating its contact time inside the step by the cubic Hermite interpolant
-//! of `(x, v_x)` at both ends, so `t_first` does not depend on the step grid to first order;
-//! remove the leading bead once it and its neighbour are frozen). When the bead set changes the
-//! state, the scheme's cache and the Brownian path's component keys are rebuilt — between
-//! steps, never inside one.
+//! A run is the one time loop, [`crate::solve::solve_events`], on the jet model with the
+//! jet's events ([`super::events::JetEvents`]: insertion, release, freezing and removal at the
+//! collector, JETSPIN's order after each step, located inside adaptive steps) and its
+//! observers ([`super::record::JetRecorder`]: series, first hit, impacts, late window,
+//! snapshots). Fixed steps keep JETSPIN's lattice (`t_n = n·Δt`, every step exactly Δt,
+//! [`crate::control::ConstantStep::lattice`]); adaptive ones are PI-controlled on the exact
+//! Brownian tree. When the bead set changes, the loop rebuilds the scheme, the path's
+//! component keys and the controller's norm — between steps, never inside one. A non-finite
+//! state stops the run with the bead and block named, and whatever the late window had
+//! accumulated is written first.
 
 use std::path::Path;
 
@@ -464,59 +466,6 @@ impl RunConfig {
     }
 }
 
-/// The first contact with the collector (paper Table 2).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct FirstHit {
-    /// Contact time of the **leading bead** (the jet's tip, JETSPIN's first bead `i0`),
-    /// located inside the step (s): model.md §4.12 defines t_first, v_jet and Λ by that bead.
-    /// When the tip is curled back, another bead can touch the collector earlier (it freezes
-    /// there, model.md §4.7); that earlier time is [`t_any`](Self::t_any). In the paper's case
-    /// II about two trajectories in three do so, 0.05–0.1 ms before their tip arrives and at
-    /// ~0.8 m/s more speed, so the two definitions differ by far more than the paper's bars.
-    pub t_first: f64,
-    /// The first contact of any bead with the collector (s), `≤ t_first`.
-    pub t_any: f64,
-    /// Impact speed |v| of the first bead (m/s), its velocity at the end of the contact step
-    /// (JETSPIN stores the velocity after the step as the impact velocity, model.md §4.5).
-    pub v_jet: f64,
-    /// Its x component (normal to the collector) (m/s).
-    pub v_jet_x: f64,
-    /// Jet length λ at the end of the contact step (m).
-    pub lambda: f64,
-    /// Tortuosity Λ = λ / |r_first| at the end of the contact step.
-    pub tortuosity: f64,
-    /// Impact point (y, z) (m).
-    pub y: f64,
-    /// Impact point z (m).
-    pub z: f64,
-}
-
-/// Observables of the current state.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Snapshot {
-    /// Time (s).
-    pub t: f64,
-    /// Jet beads (frozen and pending included, nozzle excluded): JETSPIN's `n`.
-    pub n: usize,
-    /// Leading bead position (m).
-    pub lead: [f64; 3],
-    /// Leading bead speed (m/s).
-    pub lead_speed: f64,
-    /// Stress σ of the leading bead's element (Pa): JETSPIN's `st`.
-    pub lead_stress: f64,
-    /// Distance of the leading bead from the x axis (m): JETSPIN's `yz`.
-    pub yz: f64,
-    /// Jet length λ = Σ |r_k − r_{k−1}| from the leading bead to the nozzle point (m).
-    pub lambda: f64,
-    /// Tortuosity Λ = λ / |r_lead|.
-    pub tortuosity: f64,
-    /// Θ as the paper's formula writes it, `atan(yz/|x|)` (degrees): the half angle.
-    pub theta_paper_deg: f64,
-    /// The full cone aperture `2 atan(yz/|x|)` (degrees): JETSPIN's `angl`, the paper's
-    /// Table 3 values.
-    pub theta_full_deg: f64,
-}
-
 /// Result of a run.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RunResult {
@@ -562,41 +511,8 @@ pub struct AdaptiveRecord {
     pub h_max: f64,
 }
 
-/// Observables of `x` at `t`.
-pub fn snapshot(model: &JetModel, x: &[f64], t: f64) -> Snapshot {
-    let n = model.n();
-    let r0 = model.nozzle.position(t);
-    let lead = JetModel::r(x, n);
-    let mut lambda = 0.0;
-    let mut prev = r0;
-    for k in 1..=n {
-        let r = JetModel::r(x, k);
-        lambda += (r - prev).norm();
-        prev = r;
-    }
-    let yz = (lead.y * lead.y + lead.z * lead.z).sqrt();
-    let half = (yz / lead.x.abs()).atan().to_degrees();
-    Snapshot {
-        t,
-        n: n + model.pending.is_some() as usize,
-        lead: [lead.x, lead.y, lead.z],
-        lead_speed: JetModel::v(x, n, n).norm(),
-        lead_stress: x[6 * n + n - 1],
-        yz,
-        lambda,
-        tortuosity: lambda / lead.norm(),
-        theta_paper_deg: half,
-        theta_full_deg: 2.0 * half,
-    }
-}
-
 pub use super::events::hermite_crossing;
-
-/// Time-series columns.
-pub const SERIES_HEADER: &[&str] = &[
-    "t", "n", "x_lead", "y_lead", "z_lead", "yz", "speed_lead", "lambda", "tortuosity", "theta_paper_deg", "theta_full_deg",
-    "lambda_mean", "vn_mean", "vc_mean", "rc_mean", "removed", "stress_lead_pa",
-];
+pub use super::record::{FirstHit, SERIES_HEADER, Snapshot, StepCheck, snapshot};
 
 /// Run one trajectory of `scene`; write `timeseries.csv` (flushed at every row) into `out`
 /// if given, and the late observables and snapshots the scene's `[outputs]` asks for.
@@ -609,11 +525,6 @@ pub fn run(scene: &Scene, cfg: &RunConfig, out: Option<&Path>, progress: &(dyn F
 pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64>)> {
     run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(()), None).map(|r| (r.1, r.2))
 }
-
-/// A per-step check for [`run_guarded`]: `(model, t0, t1, x0, x1)` after each step from `x0`
-/// at `t0` to `x1` at `t1`, before the finiteness check and the events (so `x0`, `x1` and the
-/// model share one bead set); an error stops the run with that error.
-pub type StepCheck<'a> = dyn FnMut(&JetModel, f64, f64, &[f64], &[f64]) -> Result<()> + Send + 'a;
 
 /// [`run`] without output, calling `check` after every step ([`StepCheck`]);
 /// [`super::diagnose::Guard`] is the stability guard of the extreme-case suite.
@@ -843,26 +754,7 @@ fn name_bead(model: &JetModel, e: Error) -> Error {
     }
 }
 
-/// Summary statistic of an ensemble: mean and sample standard deviation.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct MeanSd {
-    /// Mean.
-    pub mean: f64,
-    /// Sample standard deviation.
-    pub sd: f64,
-    /// Standard error of the mean.
-    pub se: f64,
-    /// Number of trajectories.
-    pub n: usize,
-}
-
-/// Mean ± standard deviation of `v`.
-pub fn mean_sd(v: &[f64]) -> MeanSd {
-    let n = v.len();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { f64::NAN };
-    MeanSd { mean, sd, se: sd / (n as f64).sqrt(), n }
-}
+pub use crate::study::{MeanSd, mean_sd};
 
 /// Header of `first_hit.csv`.
 pub const FIRST_HIT_HEADER: &[&str] = &["trajectory", "t_first", "v_jet", "lambda", "tortuosity", "y", "z", "phase", "v_jet_x", "t_any"];

@@ -367,7 +367,7 @@ pub struct SceneFile {
     pub run: Option<RunTable>,
     /// Late observables and snapshot series; each present sub-table is one output
     /// ([`super::observables`]).
-    pub outputs: Option<super::observables::OutputsTable>,
+    pub outputs: Option<super::outputs::OutputsTable>,
 }
 
 /// A validated scene, ready to build a model from.

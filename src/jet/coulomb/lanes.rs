@@ -19,7 +19,7 @@ pub(crate) const SOFT_CONST: u8 = 2;
 
 
 
-/// The instruction set behind [`Kernel::Simd`].
+/// The instruction set behind [`super::Kernel::Simd`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SimdPath {
@@ -39,7 +39,7 @@ impl SimdPath {
     pub const ALL: [SimdPath; 3] = [SimdPath::Avx512, SimdPath::Avx2, SimdPath::Avx2Rsqrt];
 
     /// Best path this CPU supports for any kernel and law, if any: AVX-512F, else AVX2 + FMA
-    /// (sqrt + div). [`Coulomb::new`] upgrades `Symmetric` with the 1/R² law from `Avx2` to
+    /// (sqrt + div). [`super::Coulomb::new`] upgrades `Symmetric` with the 1/R² law from `Avx2` to
     /// `Avx2Rsqrt`, the one case where that is faster (module docs, "Cost").
     pub fn detect() -> Option<SimdPath> {
         [SimdPath::Avx512, SimdPath::Avx2].into_iter().find(|p| p.supported())
