@@ -398,13 +398,7 @@ impl Observer<JetModel, StepEvents> for JetRecorder<'_, '_> {
         }
         let frame_due = match self.sampling {
             Sampling::Fixed(_) => steps % self.snap_every == 0,
-            Sampling::Adaptive => {
-                let d = t >= self.snap_next as f64 * self.snap_every_s * (1.0 - 1e-12);
-                while self.snap_next as f64 * self.snap_every_s <= t * (1.0 + 1e-12) {
-                    self.snap_next += 1;
-                }
-                d
-            }
+            Sampling::Adaptive => crossed(t, &mut self.snap_next, self.snap_every_s),
         };
         if frame_due {
             self.write_frame(model, x, t)?;
@@ -413,13 +407,7 @@ impl Observer<JetModel, StepEvents> for JetRecorder<'_, '_> {
         // times they were cut at.
         let due = match self.sampling {
             Sampling::Fixed(_) => steps % self.print_every_steps == 0,
-            Sampling::Adaptive => {
-                let d = t >= self.print_next as f64 * self.print_every * (1.0 - 1e-12);
-                while self.print_next as f64 * self.print_every <= t * (1.0 + 1e-12) {
-                    self.print_next += 1;
-                }
-                d
-            }
+            Sampling::Adaptive => crossed(t, &mut self.print_next, self.print_every),
         };
         if let Some(sr) = self.series.as_mut() {
             let s = snapshot(model, x, t);
@@ -437,6 +425,15 @@ impl Observer<JetModel, StepEvents> for JetRecorder<'_, '_> {
         }
         Ok(())
     }
+}
+
+/// Whether `t` has reached the output time `next·every` (to round-off), moving `next` past `t`.
+fn crossed(t: f64, next: &mut u64, every: f64) -> bool {
+    let due = t >= *next as f64 * every * (1.0 - 1e-12);
+    while *next as f64 * every <= t * (1.0 + 1e-12) {
+        *next += 1;
+    }
+    due
 }
 
 /// The state at `t ∈ [t0, t1]` inside a step from `x0` to `x1` (same bead set) into `out`:
