@@ -7,7 +7,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use jetsde::catalogue::Problem;
+use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 
 /// Both tiers: every config is checked whole, so a broken full tier fails the quick run too.
@@ -172,7 +172,7 @@ pub fn schemes<T>(cfg: &Loaded<T>, tier: Tier, key: &str, names: &[String]) -> R
 
 /// A catalogue problem named in a config key.
 pub fn problem<T>(cfg: &Loaded<T>, tier: Tier, key: &str, name: &str) -> Result<Box<dyn Problem>> {
-    jetsde::catalogue::problem(name).map_err(|e| invalid(cfg, tier, key, name, e))
+    jetsde::study::problem(name).map_err(|e| invalid(cfg, tier, key, name, e))
 }
 
 /// Check a step ladder from a config key.

@@ -25,7 +25,8 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use jetsde::jet::paper::{self, TABLE2, TABLE3};
-use jetsde::jet::run::{self, EnsembleOutputs, RunConfig, Stop};
+use jetsde::jet::ensemble::{self, EnsembleOutputs};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::plot::maps;
 use jetsde::report::CsvOut;
@@ -238,7 +239,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
     let c = cfg.get(t);
     let mut t2 = CsvOut::create(ctx.data_file("jet_paper_table2.csv"), TABLE2_HEADER)?;
     let mut t3 = CsvOut::create(ctx.data_file("jet_paper_table3.csv"), TABLE3_HEADER)?;
-    let mut series = CsvOut::create(ctx.data_file("jet_paper_series.csv"), &with_case(run::MEAN_SERIES_HEADER))?;
+    let mut series = CsvOut::create(ctx.data_file("jet_paper_series.csv"), &with_case(ensemble::MEAN_SERIES_HEADER))?;
     let mut dens = CsvOut::create(ctx.data_file("jet_paper_density_xy.csv"), &["case", "i", "j", "probability"])?;
     let mut grid = CsvOut::create(ctx.data_file("jet_paper_grids.csv"), &["case", "map", "nx", "ny", "x0_m", "y0_m", "cell_m", "inside", "outside"])?;
     let mut dep = CsvOut::create(ctx.data_file("jet_paper_deposition.csv"), &["case", "i", "j", "count", "probability"])?;
@@ -255,7 +256,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         rc.print_every = c.print_every_s;
         eprintln!("   case {} late: {} trajectories to {} s, {} ({})", ROMAN[case as usize], c.trajectories, c.late_until_s, late_st.describe(), dir.display());
         let start = std::time::Instant::now();
-        let res = run::ensemble_with(sc, &rc, c.trajectories, &dir, EnsembleOutputs { series: true }, &|| eprint!("."))?;
+        let res = ensemble::ensemble_with(sc, &rc, c.trajectories, &dir, EnsembleOutputs { series: true }, &|| eprint!("."))?;
         eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
         let late = res.late.as_ref().context("the late runs returned no late observables")?;
         if late.samples == 0 {
@@ -278,7 +279,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
                 num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(), num(sd / pb.sd), scheme, tol_step,
             ])?;
         }
-        append_csv(&mut series, &dir.join("mean_series.csv"), case, run::MEAN_SERIES_HEADER)?;
+        append_csv(&mut series, &dir.join("mean_series.csv"), case, ensemble::MEAN_SERIES_HEADER)?;
         // Fig. 6: the deposition map (sparse: non-empty cells only).
         let m = late.deposition.as_ref().context("deposition")?;
         let inside = m.inside();
@@ -325,7 +326,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             std::fs::create_dir_all(&d2).with_context(|| format!("cannot create {}", d2.display()))?;
             eprintln!("   case {} Table 2: {n2} trajectories to the first hit, {}", ROMAN[*case as usize], st2.describe());
             let start = std::time::Instant::now();
-            let r2 = run::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
+            let r2 = ensemble::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
             eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
             table2_rows(&mut t2, *case, "first-hit", &st2, &r2.hits)?;
             t2.flush()?;

@@ -13,7 +13,6 @@ use std::path::PathBuf;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
-use jetsde::catalogue;
 use jetsde::report::{CsvOut, STRONG_HEADER};
 use jetsde::study::{OrderFit, Progress, StrongConfig, StrongPoint};
 
@@ -107,7 +106,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
 
     let mut skipped = Vec::new();
     let mut references = serde_json::Map::new();
-    for p in catalogue::all() {
+    for p in jetsde::study::all_problems() {
         let info = p.info();
         if !info.strong_table {
             continue;

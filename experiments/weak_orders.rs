@@ -22,7 +22,7 @@ use jetsde::plot::{LogLog, RefSlope, Series};
 use jetsde::report::{self, CsvOut};
 use jetsde::study::{Progress, WeakConfig, fit};
 
-use jetsde::catalogue::Problem;
+use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 
 use crate::common::{self, Computed, Ctx, Loaded, Tier, num, opt};

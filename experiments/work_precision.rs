@@ -16,7 +16,7 @@ use jetsde::plot::{LogLog, Series};
 use jetsde::report::{CsvOut, WP_HEADER};
 use jetsde::study::{Progress, StrongConfig, StrongPoint, Timing, TimingConfig};
 
-use jetsde::catalogue::Problem;
+use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 
 use crate::common::{self, Computed, Ctx, Loaded, Tier, num};

@@ -23,7 +23,7 @@
 use jetsde::Error;
 use jetsde::brownian::rng::{KeyedRng, combine, trajectory_key};
 use jetsde::brownian::{BridgedTree, BrownianPath, BrownianTree, TreeSpec, chen_append};
-use jetsde::catalogue::{self, ProblemInfo, StrongReference, Structure, TestProblem, gbm::Gbm, nonlinear::DoubleWell, ou::Ou};
+use jetsde::catalogue::{ProblemInfo, StrongReference, Structure, TestProblem, gbm::Gbm, nonlinear::DoubleWell, ou::Ou};
 use jetsde::control::{AtHMin, ConstantStep, ErrorBlock, ErrorNorm, HMax, PiConfig, PiController, StepController, initial_step};
 use jetsde::observe::{NoObserver, SaveAt};
 use jetsde::scheme::{self, Halves, SchemeName};
@@ -694,7 +694,7 @@ fn adaptive_converges_to_the_fixed_fine_run_on_the_same_path() {
 /// same reference): "same paths" is structural, not approximate.
 #[test]
 fn adaptive_study_fixed_points_are_the_strong_studys() {
-    let p = catalogue::problem("ou").unwrap();
+    let p = jetsde::study::problem("ou").unwrap();
     let mut sc = StrongConfig::new(vec![SchemeName::Em, SchemeName::Sra1], vec![8, 16, 32], 20, 9);
     sc.bootstrap = 0;
     let st = p.strong(&sc, &Progress::hidden()).unwrap();
@@ -798,7 +798,7 @@ impl ProblemVisitor for Describe {
 /// `study::with_problem` reaches every catalogue problem, with the catalogue's parameters.
 #[test]
 fn with_problem_covers_the_catalogue() {
-    for p in catalogue::all() {
+    for p in jetsde::study::all_problems() {
         let i = p.info();
         let (title, x0, t_end) = study::with_problem(i.name, Describe).unwrap();
         assert_eq!((title.as_str(), t_end), (i.title, i.t_end), "{}", i.name);
@@ -846,7 +846,7 @@ fn dt_command_end_to_end_and_its_step_meets_the_target_on_new_paths() {
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["command"], "dt");
 
-    let p = catalogue::problem("ou").unwrap();
+    let p = jetsde::study::problem("ou").unwrap();
     let mut sc = StrongConfig::new(vec![SchemeName::Em], vec![n, 2 * n], 1000, 12345);
     sc.bootstrap = 0;
     let st = p.strong(&sc, &Progress::hidden()).unwrap();

@@ -9,14 +9,14 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use jetsde::Error;
-use jetsde::catalogue::{self, TestProblem};
+use jetsde::catalogue::TestProblem;
 use jetsde::scheme::{self, SchemeName};
 use jetsde::sde::{Diffusion, NoiseGroups, Sde};
 
 #[test]
 fn matrix_runs_deterministically_or_refuses() {
     let mut ran = 0;
-    for p in catalogue::all() {
+    for p in jetsde::study::all_problems() {
         let info = p.info();
         let kind = p.noise_kind();
         for s in SchemeName::ALL {
@@ -59,7 +59,7 @@ fn unknown_names_list_the_valid_ones() {
     for s in SchemeName::ALL {
         assert!(e.contains(s.as_str()), "{e}");
     }
-    let e = catalogue::problem("nope").err().unwrap().to_string();
+    let e = jetsde::study::problem("nope").err().unwrap().to_string();
     assert!(e.contains("ou") && e.contains("gbm") && e.contains("kubo"), "{e}");
 }
 

@@ -1,6 +1,7 @@
 //! Exact identities of the schemes (design.md "exact identities").
 
-use jetsde::catalogue::{Problem, TestProblem, dumbbell::Dumbbell, kubo::Kubo, maxwell::Maxwell, ou::Ou, tilted::TiltedDrag};
+use jetsde::catalogue::{TestProblem, dumbbell::Dumbbell, kubo::Kubo, maxwell::Maxwell, ou::Ou, tilted::TiltedDrag};
+use jetsde::study::Problem;
 use jetsde::scheme::{self, SchemeName};
 use jetsde::sde::{ConstantNoise, NoiseGroups, Sde};
 
@@ -16,7 +17,7 @@ fn milstein_is_em_for_additive_noise() {
         }
     }
     // ... and it is not EM for multiplicative noise.
-    let g = jetsde::catalogue::problem("gbm").unwrap();
+    let g = jetsde::study::problem("gbm").unwrap();
     let (a, _) = g.run_one(SchemeName::Em, 50, 11, 0).unwrap();
     let (b, _) = g.run_one(SchemeName::Milstein, 50, 11, 0).unwrap();
     assert_ne!(a, b);

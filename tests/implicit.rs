@@ -23,10 +23,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use jetsde::Error;
 use jetsde::brownian::{BrownianTree, GridPath, TreeSpec, rng::trajectory_key};
-use jetsde::catalogue::{
-    self, Problem, TestProblem, drag::DragLangevin, dumbbell::Dumbbell, gbm::Gbm, kubo::Kubo, maxwell::Maxwell,
-    nonlinear::DoubleWell, ou::Ou, tilted::TiltedDrag,
-};
+use jetsde::catalogue::{self, TestProblem, drag::DragLangevin, dumbbell::Dumbbell, gbm::Gbm, kubo::Kubo, maxwell::Maxwell, nonlinear::DoubleWell, ou::Ou, tilted::TiltedDrag};
+use jetsde::study::Problem;
 use jetsde::control::ConstantStep;
 use jetsde::observe::{NoObserver, SaveAt};
 use jetsde::scheme::{self, SchemeName, Theta};
@@ -153,7 +151,7 @@ fn theta_names_round_trip() {
 fn implicit_matrix_runs_deterministically_or_refuses() {
     let mut ran = 0;
     let mut no_split_refusals = 0;
-    for p in catalogue::all() {
+    for p in jetsde::study::all_problems() {
         let info = p.info();
         let kind = p.noise_kind();
         for s in SchemeName::IMPLICIT {
@@ -718,7 +716,7 @@ fn strong_orders_of_the_implicit_schemes() {
     let z = Normal::standard().inverse_cdf(1.0 - 0.05 / (2.0 * k as f64));
     let mut failures = Vec::new();
     for (name, schemes) in cases {
-        let p = catalogue::problem(name).unwrap();
+        let p = jetsde::study::problem(name).unwrap();
         let info = p.info();
         let steps = if name == "gbm" { vec![64, 128, 256, 512, 1024, 2048] } else { info.default_steps.to_vec() };
         let cfg = StrongConfig::new(schemes, steps, 1000, 2026);
@@ -746,7 +744,7 @@ fn strong_orders_of_the_implicit_schemes() {
 #[test]
 fn weak_orders_from_the_exact_recursion() {
     for name in ["ou", "dumbbell", "tilted-drag"] {
-        let p = catalogue::problem(name).unwrap();
+        let p = jetsde::study::problem(name).unwrap();
         let steps = [32u64, 64, 128, 256, 512];
         for s in SchemeName::IMPLICIT {
             let pts = p.weak_exact(s, &steps).unwrap().expect("linear problem");

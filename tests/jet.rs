@@ -1,6 +1,7 @@
 //! The jet model: invariants, determinism, every scheme on the whole state, and (heavy) the
 //! reproduction of JETSPIN's input-3 log.
 
+use jetsde::jet::ensemble;
 use jetsde::jet::model::JetModel;
 use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
@@ -185,7 +186,7 @@ fn ensemble_first_hits_are_thread_independent() {
         let dir = std::env::temp_dir().join(format!("jetsde-ens-{}-{threads}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let hits = pool.install(|| run::ensemble(&sc, &c, 2, &dir, &|| {})).unwrap().hits;
+        let hits = pool.install(|| ensemble::ensemble(&sc, &c, 2, &dir, &|| {})).unwrap().hits;
         let header = std::fs::read_to_string(dir.join("first_hit.csv")).unwrap();
         assert!(header.starts_with("trajectory,t_first,v_jet,lambda,tortuosity"));
         let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();

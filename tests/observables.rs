@@ -1,6 +1,7 @@
 //! Late observables (stationary Θ/λ/Λ, profiles along s, density field, deposition map,
 //! fibre radius) on hand-built configurations with known answers, and through the ensemble.
 
+use jetsde::jet::ensemble;
 use jetsde::jet::model::JetModel;
 use jetsde::jet::observables::{DensityTable, DepositionTable, FibreRadiusTable, Observations, OutputsTable, ProfilesTable, StationaryTable};
 use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
@@ -129,7 +130,7 @@ fn ensemble_late_observables_equal_merged_single_runs() {
     let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::Time(0.0112), seed: 5, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let out = std::env::temp_dir().join(format!("jetsde-obs-ens-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
-    let ens = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run::ensemble(&sc, &c, 2, &out, &|| {})).unwrap();
+    let ens = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| ensemble::ensemble(&sc, &c, 2, &out, &|| {})).unwrap();
     assert_eq!(ens.hits.len(), 2, "both trajectories hit by 0.0112 s");
     let mut merged: Option<Observations> = None;
     for i in 0..2 {

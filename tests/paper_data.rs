@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use jetsde::jet::paper::{TABLE2, TABLE3};
-use jetsde::jet::run::{self, EnsembleOutputs, JetScheme, RunConfig, Stop};
+use jetsde::jet::ensemble::{self, EnsembleOutputs};
+use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
 fn paper_tex() -> PathBuf {
@@ -78,9 +79,9 @@ fn ensemble_mean_series_averages_the_trajectories() {
     let out = std::env::temp_dir().join(format!("jetsde-series-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    pool.install(|| run::ensemble_with(&sc, &cfg, 3, &out, EnsembleOutputs { series: true }, &|| {})).unwrap();
+    pool.install(|| ensemble::ensemble_with(&sc, &cfg, 3, &out, EnsembleOutputs { series: true }, &|| {})).unwrap();
     let mean = std::fs::read_to_string(out.join("mean_series.csv")).unwrap();
-    let trajs: Vec<String> = (0..3).map(|i| std::fs::read_to_string(run::series_path(&out, i)).unwrap()).collect();
+    let trajs: Vec<String> = (0..3).map(|i| std::fs::read_to_string(ensemble::series_path(&out, i)).unwrap()).collect();
     let t = column(&mean, "t");
     // t = 0, 1e-4, …, 1.5e-3: sixteen print times.
     assert_eq!(t.len(), 16);
@@ -113,9 +114,9 @@ fn mean_series_refuses_mismatched_times() {
         cells[0] = t.to_string();
         cells.join(",")
     };
-    std::fs::write(run::series_path(&out, 0), format!("{header}\n{}\n{}\n", row(0.0), row(1e-4))).unwrap();
-    std::fs::write(run::series_path(&out, 1), format!("{header}\n{}\n{}\n", row(0.0), row(2e-4))).unwrap();
-    let e = run::write_mean_series(&out, &[0, 1]).unwrap_err().to_string();
+    std::fs::write(ensemble::series_path(&out, 0), format!("{header}\n{}\n{}\n", row(0.0), row(1e-4))).unwrap();
+    std::fs::write(ensemble::series_path(&out, 1), format!("{header}\n{}\n{}\n", row(0.0), row(2e-4))).unwrap();
+    let e = ensemble::write_mean_series(&out, &[0, 1]).unwrap_err().to_string();
     assert!(e.contains("trajectory_0001.csv") && e.contains("print_every"), "{e}");
     std::fs::remove_dir_all(&out).ok();
 }

@@ -14,6 +14,7 @@
 //! is the standard deviation over its ten trajectories (its caption) and `se_ours` ours over
 //! √N. The comparison table is printed whatever the outcome.
 
+use jetsde::jet::ensemble;
 use jetsde::jet::paper::{TABLE2, table2_tolerance};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
@@ -33,7 +34,7 @@ fn table2_cases_within_the_papers_bars() {
         assert!(matches!(cfg.stop, Stop::FirstHit { .. }));
         let out = std::env::temp_dir().join(format!("jetsde-table2-{case}-{}", std::process::id()));
         std::fs::create_dir_all(&out).unwrap();
-        let res = run::ensemble(&sc, &cfg, trajectories, &out, &|| {}).unwrap();
+        let res = ensemble::ensemble(&sc, &cfg, trajectories, &out, &|| {}).unwrap();
         assert_eq!(res.hits.len() as u64, trajectories);
         println!("case {case} ({trajectories} trajectories, {} s step):", cfg.dt);
         for pb in rows {

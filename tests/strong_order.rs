@@ -23,7 +23,7 @@
 //! deterministic, slowly converging sequence and shrinks to zero, so there the claim is
 //! `|p̂ − p| ≤ 0.1` instead (the measured local slopes approach p monotonically).
 
-use jetsde::catalogue::{self, Problem};
+use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 use jetsde::sde::NoiseKind;
 use jetsde::study::{Progress, StrongConfig};
@@ -35,7 +35,7 @@ fn compatible(p: &dyn Problem) -> Vec<SchemeName> {
 
 #[test]
 fn strong_order_table() {
-    let problems: Vec<_> = catalogue::all().into_iter().filter(|p| p.info().strong_table).collect();
+    let problems: Vec<_> = jetsde::study::all_problems().into_iter().filter(|p| p.info().strong_table).collect();
     let k: usize = problems.iter().map(|p| compatible(&**p).len()).sum();
     let z = Normal::standard().inverse_cdf(1.0 - 0.05 / (2.0 * k as f64));
     let mut failures = Vec::new();
@@ -92,7 +92,7 @@ fn strong_order_table() {
 /// in [1.25, 1.45] and its whole CI lies below 1.5 (the reduction is resolved).
 #[test]
 fn drag_kink_order_reduction() {
-    let p = catalogue::problem("drag-langevin").unwrap();
+    let p = jetsde::study::problem("drag-langevin").unwrap();
     let schemes = vec![SchemeName::Em, SchemeName::Platen15, SchemeName::Sra1, SchemeName::Sra3];
     let cfg = StrongConfig::new(schemes, p.info().default_steps.to_vec(), 1000, 2026);
     let st = p.strong(&cfg, &Progress::hidden()).unwrap();

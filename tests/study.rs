@@ -2,7 +2,6 @@
 //! and path planning.
 
 use jetsde::brownian::rng::KeyedRng;
-use jetsde::catalogue;
 use jetsde::scheme::SchemeName;
 use jetsde::study::{Progress, StrongConfig, fit, plan_paths};
 
@@ -61,7 +60,7 @@ fn asymptotic_start_drops_a_pre_asymptotic_level() {
 /// pilot's SD estimate has ≈ 7 % relative error, so 25 % is > 3 of its standard errors).
 #[test]
 fn planned_paths_meet_the_target_half_width() {
-    let p = catalogue::problem("gbm").unwrap();
+    let p = jetsde::study::problem("gbm").unwrap();
     let steps = vec![16, 32, 64];
     let mut pilot = StrongConfig::new(vec![SchemeName::Em], steps.clone(), 100, 5);
     pilot.bootstrap = 0;
@@ -82,7 +81,7 @@ fn planned_paths_meet_the_target_half_width() {
 /// The bootstrap-over-paths interval is reported and brackets the fitted order.
 #[test]
 fn bootstrap_interval_brackets_the_fit() {
-    let p = catalogue::problem("gbm").unwrap();
+    let p = jetsde::study::problem("gbm").unwrap();
     let cfg = StrongConfig::new(vec![SchemeName::Milstein], vec![16, 32, 64, 128], 400, 8);
     let st = p.strong(&cfg, &Progress::hidden()).unwrap();
     let f = &st.fits[0];

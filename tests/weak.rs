@@ -3,7 +3,8 @@
 //! order 1 on GBM. Heavy tier (`cargo test --release -- --ignored`): Monte-Carlo weak order 2
 //! of the 1.5 schemes and the drag Langevin's stationary law.
 
-use jetsde::catalogue::{self, Problem, TestProblem, ou::Ou};
+use jetsde::catalogue::{self, TestProblem, ou::Ou};
+use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 use jetsde::study::{Progress, WeakConfig, fit};
 
@@ -17,7 +18,7 @@ fn additive() -> [SchemeName; 6] {
 #[test]
 fn exact_recursion_weak_orders() {
     for name in ["ou", "dumbbell", "tilted-drag"] {
-        let p = catalogue::problem(name).unwrap();
+        let p = jetsde::study::problem(name).unwrap();
         let steps = [32u64, 64, 128, 256, 512];
         for s in additive() {
             let pts = p.weak_exact(s, &steps).unwrap().expect("linear problem");
@@ -52,7 +53,7 @@ fn ou_stationary_variance_ratios() {
 /// level, |MC − recursion| ≤ 4.5 standard errors (a 4.5σ band: false alarms ~1e-5 per point).
 #[test]
 fn monte_carlo_matches_exact_recursion() {
-    let p = catalogue::problem("ou").unwrap();
+    let p = jetsde::study::problem("ou").unwrap();
     let steps = vec![4, 8, 16];
     let cfg = WeakConfig { schemes: additive().to_vec(), steps: steps.clone(), paths: 20000, seed: 9 };
     let mc = p.weak(&cfg, &Progress::hidden()).unwrap();
@@ -76,7 +77,7 @@ fn monte_carlo_matches_exact_recursion() {
 /// sign.
 #[test]
 fn em_weak_order_one_on_gbm() {
-    let p = catalogue::problem("gbm-weak").unwrap();
+    let p = jetsde::study::problem("gbm-weak").unwrap();
     let steps = vec![256u64, 512, 1024, 2048, 4096];
     let cfg = WeakConfig { schemes: vec![SchemeName::Em], steps: steps.clone(), paths: 4000, seed: 4 };
     let st = p.weak(&cfg, &Progress::hidden()).unwrap();

@@ -2,8 +2,10 @@
 //! benches and experiments.
 //!
 //! Every problem implements [`TestProblem`] (an [`Sde`] plus its exact answers). The
-//! object-safe [`Problem`] trait, implemented for every `TestProblem`, is what the CLI and the
-//! studies use to run a problem chosen by name ([`problem`], [`all`]).
+//! object-safe [`crate::study::Problem`], implemented for every `TestProblem`, is what the CLI
+//! and the studies use to run a problem chosen by name ([`crate::study::problem`],
+//! [`crate::study::all_problems`]); it lives with the studies it forwards to, so this module
+//! imports none of them.
 
 pub mod drag;
 pub mod dumbbell;
@@ -15,8 +17,7 @@ pub mod nonlinear;
 pub mod ou;
 pub mod tilted;
 
-use crate::error::{Error, Result};
-use crate::sde::{Diffusion, NoiseKind, Sde};
+use crate::sde::Sde;
 pub use linear::{LinearForm, Moments};
 
 pub use crate::sde::Structure;
@@ -112,92 +113,4 @@ pub fn default_weak_targets<P: TestProblem + ?Sized>(p: &P) -> Vec<WeakTarget> {
         out.push(WeakTarget { name: n2, f: f2, exact: mom.second(i) });
     }
     out
-}
-
-/// The object-safe face of a catalogue problem, used by the CLI and the studies.
-pub trait Problem: Send + Sync {
-    /// Descriptive data.
-    fn info(&self) -> ProblemInfo;
-    /// `Ok` if `scheme` can integrate this problem, else [`Error::Incompatible`].
-    fn check_scheme(&self, scheme: crate::scheme::SchemeName) -> Result<()>;
-    /// Noise kind (from the diffusion type).
-    fn noise_kind(&self) -> NoiseKind;
-    /// Strong convergence study.
-    fn strong(&self, cfg: &crate::study::StrongConfig, progress: &crate::study::Progress)
-        -> Result<crate::study::StrongStudy>;
-    /// Weak convergence study by Monte Carlo.
-    fn weak(&self, cfg: &crate::study::WeakConfig, progress: &crate::study::Progress)
-        -> Result<crate::study::WeakStudy>;
-    /// Weak errors without Monte Carlo, from the scheme's exact moment recursion
-    /// (linear problems only; `None` otherwise).
-    fn weak_exact(&self, scheme: crate::scheme::SchemeName, steps: &[u64])
-        -> Result<Option<Vec<crate::study::ExactWeakPoint>>>;
-    /// Timed runs for work–precision.
-    fn time_runs(&self, cfg: &crate::study::TimingConfig) -> Result<Vec<crate::study::Timing>>;
-    /// One trajectory on the exact tree path: the final state and the solve counters.
-    fn run_one(&self, scheme: crate::scheme::SchemeName, steps: u64, seed: u64, trajectory: u64)
-        -> Result<(Vec<f64>, crate::solve::SolveStats)>;
-}
-
-impl<P: TestProblem> Problem for P {
-    fn info(&self) -> ProblemInfo {
-        TestProblem::info(self)
-    }
-    fn check_scheme(&self, scheme: crate::scheme::SchemeName) -> Result<()> {
-        crate::scheme::build(self, scheme, TestProblem::info(self).name).map(|_| ())
-    }
-    fn noise_kind(&self) -> NoiseKind {
-        self.diffusion().kind()
-    }
-    fn strong(&self, cfg: &crate::study::StrongConfig, progress: &crate::study::Progress)
-        -> Result<crate::study::StrongStudy> {
-        crate::study::strong::run(self, cfg, progress)
-    }
-    fn weak(&self, cfg: &crate::study::WeakConfig, progress: &crate::study::Progress)
-        -> Result<crate::study::WeakStudy> {
-        crate::study::weak::run(self, cfg, progress)
-    }
-    fn weak_exact(&self, scheme: crate::scheme::SchemeName, steps: &[u64])
-        -> Result<Option<Vec<crate::study::ExactWeakPoint>>> {
-        crate::study::weak::exact_recursion(self, scheme, steps)
-    }
-    fn time_runs(&self, cfg: &crate::study::TimingConfig) -> Result<Vec<crate::study::Timing>> {
-        crate::study::work_precision::time_runs(self, cfg)
-    }
-    fn run_one(&self, scheme: crate::scheme::SchemeName, steps: u64, seed: u64, trajectory: u64)
-        -> Result<(Vec<f64>, crate::solve::SolveStats)> {
-        crate::study::run_one(self, scheme, steps, seed, trajectory)
-    }
-}
-
-/// Every catalogue problem, in listing order.
-pub fn all() -> Vec<Box<dyn Problem>> {
-    vec![
-        Box::new(ou::Ou::standard()),
-        Box::new(ou::Ou::stiff()),
-        Box::new(ou::OuBeads::new(4)),
-        Box::new(gbm::Gbm::strong_set()),
-        Box::new(gbm::Gbm::weak_set()),
-        Box::new(kubo::Kubo::standard()),
-        Box::new(nonlinear::DoubleWell::standard()),
-        Box::new(drag::DragLangevin::kink()),
-        Box::new(drag::DragLangevin::stationary()),
-        Box::new(maxwell::Maxwell::oscillatory()),
-        Box::new(dumbbell::Dumbbell::standard()),
-        Box::new(tilted::TiltedDrag::standard()),
-        Box::new(tilted::TiltedDrag::three_beads()),
-    ]
-}
-
-/// The catalogue problem called `name`.
-pub fn problem(name: &str) -> Result<Box<dyn Problem>> {
-    let list = all();
-    let valid = list.iter().map(|p| p.info().name).collect::<Vec<_>>().join(", ");
-    list.into_iter()
-        .find(|p| p.info().name == name.trim())
-        .ok_or_else(|| Error::Unknown {
-            what: "problem",
-            name: name.to_string(),
-            valid,
-        })
 }

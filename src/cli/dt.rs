@@ -157,7 +157,7 @@ pub(super) fn run(a: &DtArgs) -> Result<()> {
         ..AdaptiveConfig::default()
     };
     // Check the problem name before creating anything on disk.
-    crate::catalogue::problem(name)?;
+    crate::study::problem(name)?;
     make_dir(&a.out)?;
     let r = study::with_problem(name, Select(&cfg))??;
     write_dt(&a.out, &r)?;
@@ -362,7 +362,7 @@ pub const WP_ADAPTIVE_HEADER: &[&str] = &[
 /// `jetsde work-precision --adaptive`: fixed steps and adaptive tolerances on the same paths.
 pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str, timing_paths: usize, repeats: usize) -> Result<()> {
     let start = Instant::now();
-    let problem = crate::catalogue::problem(c.problem()?)?;
+    let problem = crate::study::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));

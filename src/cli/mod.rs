@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use crate::catalogue::{self, Problem};
+use crate::catalogue::{self};
+use crate::study::Problem;
 use crate::error::{Error, Result};
 use crate::report::{self, CsvOut};
 use crate::scheme::SchemeName;
@@ -383,7 +384,7 @@ struct Setup {
 }
 
 fn setup(c: &Common) -> Result<Setup> {
-    let problem = catalogue::problem(c.problem()?)?;
+    let problem = crate::study::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));
@@ -597,7 +598,7 @@ fn work_precision(a: &WpArgs) -> Result<()> {
 
 fn list() {
     println!("Problems (jetsde convergence --problem NAME):");
-    for p in catalogue::all() {
+    for p in crate::study::all_problems() {
         let i = p.info();
         let compat: Vec<String> = SchemeName::EVERY.iter().filter(|s| p.check_scheme(**s).is_ok()).map(|s| s.to_string()).collect();
         println!("  {:<16} {}", i.name, i.title);
@@ -807,8 +808,8 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         }
         cfg.print_every = p;
     }
-    let opts = run::EnsembleOutputs { series: series.is_some() };
-    let res = run::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
+    let opts = crate::jet::ensemble::EnsembleOutputs { series: series.is_some() };
+    let res = crate::jet::ensemble::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
     pb.finish();
     let res = res?;
     let meta = serde_json::json!({

@@ -14,6 +14,7 @@ pub mod compare;
 pub mod coulomb;
 pub mod diagnose;
 pub mod dt;
+pub mod ensemble;
 pub mod events;
 pub mod export;
 pub mod farfield;

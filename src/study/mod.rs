@@ -7,6 +7,7 @@
 
 pub mod dt;
 pub mod fit;
+pub mod problem;
 pub mod stability;
 pub mod strong;
 pub mod weak;
@@ -14,6 +15,7 @@ pub mod work_precision;
 
 pub use dt::{DtConfig, DtKind, DtResult, Observable};
 pub use fit::{OrderFit, plan_paths};
+pub use problem::{Problem, all_problems, problem};
 pub use strong::{ReferenceCheck, StrongConfig, StrongPoint, StrongStudy};
 pub use weak::{ExactWeakPoint, WeakConfig, WeakDiffPoint, WeakPoint, WeakStudy};
 pub use work_precision::{AdaptivePoint, AdaptiveWp, AdaptiveWpConfig, Timing, TimingConfig};
@@ -282,7 +284,7 @@ pub fn run_adaptive_one<P: TestProblem>(
 }
 
 /// Code generic over the concrete problem type, run on a catalogue problem chosen by name
-/// ([`with_problem`]). The object-safe [`crate::catalogue::Problem`] cannot carry generic
+/// ([`with_problem`]). The object-safe [`Problem`] cannot carry generic
 /// studies, so the adaptive studies dispatch through this visitor.
 pub trait ProblemVisitor {
     /// What the visit returns.
@@ -292,7 +294,7 @@ pub trait ProblemVisitor {
 }
 
 /// Run `v` on the catalogue problem called `name` (the same problems, with the same
-/// parameters, as [`crate::catalogue::all`]; a test checks that the two lists agree).
+/// parameters, as [`all_problems`]; a test checks that the two lists agree).
 pub fn with_problem<V: ProblemVisitor>(name: &str, v: V) -> Result<V::Output> {
     use crate::catalogue::{drag, dumbbell, gbm, kubo, maxwell, nonlinear, ou, tilted};
     Ok(match name.trim() {
@@ -311,7 +313,7 @@ pub fn with_problem<V: ProblemVisitor>(name: &str, v: V) -> Result<V::Output> {
         "tilted-drag-3" => v.visit(&tilted::TiltedDrag::three_beads()),
         other => {
             // Names not listed here fall through to the catalogue's own error message.
-            crate::catalogue::problem(other)?;
+            problem(other)?;
             return Err(Error::invalid(
                 "problem",
                 other,
