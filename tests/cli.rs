@@ -115,3 +115,19 @@ fn ensemble_summary_names_adaptive_tolerance_or_step() {
         assert_eq!(line.contains("dt ="), !extra.contains(&"--adaptive"), "{line}");
     }
 }
+
+/// `jetsde list` names the jet's own schemes beside the generic ones (they are accepted by
+/// `run`, `ensemble` and `dt --scene`).
+#[test]
+fn list_names_the_jet_schemes() {
+    let out = jetsde().arg("list").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let jet = text.split("Jet-only schemes").nth(1).expect("a jet-only section");
+    for name in ["legacy-jetspin", "imex ", "imex-faer"] {
+        assert!(jet.lines().any(|l| l.trim_start().starts_with(name)), "no row for {name}:\n{jet}");
+    }
+    for name in ["sra3", "baoab-j"] {
+        assert!(text.split("Jet-only schemes").next().unwrap().contains(name), "{name} missing");
+    }
+}

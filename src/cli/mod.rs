@@ -626,11 +626,10 @@ fn list() {
         "name", "title", "str.add", "str.diag", "weak.add", "ode", "dZ", "est", "drift evals/step"
     );
     let o = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_else(|| "-".into());
-    for s in SchemeName::EVERY {
-        let m = s.meta();
+    let row = |name: String, m: &crate::scheme::SchemeMeta| {
         println!(
             "  {:<16} {:<46} {:>8} {:>8} {:>8} {:>8} {:>4} {:>4}  {}",
-            s.to_string(),
+            name,
             m.title,
             o(m.strong_additive),
             o(m.strong_diagonal),
@@ -639,7 +638,16 @@ fn list() {
             if m.needs_dz { "yes" } else { "no" },
             if m.embedded_estimate { "yes" } else { "no" },
             m.drift_evals
-        );
+        )
+    };
+    for s in SchemeName::EVERY {
+        row(s.to_string(), s.meta());
+    }
+    println!();
+    // The jet's own schemes (`jetsde run/ensemble/dt --scheme`; they need the jet model).
+    println!("Jet-only schemes (jetsde run, ensemble, dt --scene: --scheme; imex takes :θ in [0.5, 1]):");
+    for m in [&crate::jet::legacy::META, &crate::jet::imex::META, &crate::jet::imex::META_FAER] {
+        row(m.name.to_string(), m);
     }
     println!();
     println!("Strong order on linear drift with additive noise: 2 for platen15, sra1, sra3 (see the scheme docs).");
