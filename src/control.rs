@@ -117,6 +117,12 @@ impl ConstantStep {
     pub fn h(&self) -> f64 {
         self.h
     }
+
+    /// The lattice point after `t`, `t0 + (n + 1)·h` from the step index `n` of `t`.
+    fn next_point(&self, t: f64) -> f64 {
+        let n = ((t - self.t0) / self.h + 1e-6).floor();
+        self.t0 + (n + 1.0) * self.h
+    }
 }
 
 impl StepController for ConstantStep {
@@ -124,8 +130,7 @@ impl StepController for ConstantStep {
         self.t0 = t0;
     }
     fn propose(&mut self, t: f64) -> f64 {
-        let n = ((t - self.t0) / self.h + 1e-6).floor();
-        self.t0 + (n + 1.0) * self.h
+        self.next_point(t)
     }
     fn judge(&mut self, _t: f64, _tn: f64, _x0: &[f64], _x1: &[f64], _e: Option<&[f64]>) -> bool {
         true
@@ -140,8 +145,7 @@ impl StepController for ConstantStep {
         self.lattice.then(|| ((t_end - t0) / self.h).round().max(0.0) as u64)
     }
     fn peek(&self, t: f64) -> Option<f64> {
-        let n = ((t - self.t0) / self.h + 1e-6).floor();
-        Some(self.t0 + (n + 1.0) * self.h)
+        Some(self.next_point(t))
     }
 }
 

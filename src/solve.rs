@@ -11,7 +11,7 @@
 use crate::brownian::BrownianPath;
 use crate::control::{INITIAL_STEP_DRIFT_EVALS, InitialStepScratch, StepController, initial_step};
 use crate::error::{Error, Result};
-use crate::observe::{NoObserver, Observer};
+use crate::observe::Observer;
 use crate::scheme::{Halves, Scheme};
 use crate::sde::{Diffusion, Sde};
 
@@ -177,7 +177,6 @@ pub struct Resizable<'a, M: Sde> {
     pub rebuild: &'a Rebuild<'a, M>,
 }
 
-
 /// Integrate `x` in place from `t0` to `t_end`.
 ///
 /// Each step ends at the controller's proposal, shortened to the next observer time and to
@@ -248,21 +247,6 @@ pub fn solve_events<M: Sde, E: Events<M>>(
     integrate(ModelRef::Mut(model), SchemeRef::Owned(scheme, rebuild), path, controller, events, observer, ws, StateRef::Vec(x), t0, t_end, opts)
 }
 
-/// [`solve_events`] without an observer.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_events_quiet<M: Sde, E: Events<M>>(
-    target: Resizable<'_, M>,
-    path: &mut dyn BrownianPath,
-    controller: &mut dyn StepController,
-    events: &mut E,
-    ws: &mut Workspace,
-    t0: f64,
-    t_end: f64,
-    opts: SolveOptions,
-) -> Result<SolveStats> {
-    solve_events(target, path, controller, events, &mut NoObserver, ws, t0, t_end, opts)
-}
-
 enum ModelRef<'a, M> {
     Shared(&'a M),
     Mut(&'a mut M),
@@ -310,8 +294,9 @@ impl StateRef<'_> {
 
 /// The increments of `[t, tn]` into the workspace (both halves too for step doubling).
 #[inline]
-fn increments<M: Sde>(scheme: &mut dyn Scheme<M>, path: &mut dyn BrownianPath, ws: &mut Workspace, m: usize, needs_dz: bool, t: f64, tn: f64) -> Result<()> {
-    if scheme.needs_halves() {
+#[allow(clippy::too_many_arguments)]
+fn increments<M: Sde>(scheme: &mut dyn Scheme<M>, path: &mut dyn BrownianPath, ws: &mut Workspace, m: usize, halves: bool, needs_dz: bool, t: f64, tn: f64) -> Result<()> {
+    if halves {
         let h = tn - t;
         let tm = t + 0.5 * h;
         {
@@ -378,6 +363,7 @@ fn integrate<M: Sde, E: Events<M>>(
         ));
     }
     let needs_dz = scheme.get().meta().needs_dz;
+    let mut halves = scheme.get().needs_halves();
     let may_reject = controller.may_reject();
     let lattice = controller.lattice_steps(t0, t_end);
     let with_events = events.active();
@@ -409,16 +395,21 @@ fn integrate<M: Sde, E: Events<M>>(
         if !(h_prop > 0.0) {
             return Err(Error::StepSizeTooSmall { t, h: h_prop });
         }
-        let mut cap = t_end;
-        if let Some(ts) = observer.next_time() {
-            // An output time within 1e-9·h of the end is the end (no sliver step after it).
-            if ts > t && ts < cap - 1e-9 * h_prop {
-                cap = ts;
+        // A lattice step is never shortened, so it does not ask the observer for its time.
+        let tn = if lattice.is_some() {
+            prop
+        } else {
+            let mut cap = t_end;
+            if let Some(ts) = observer.next_time() {
+                // An output time within 1e-9·h of the end is the end (no sliver step after it).
+                if ts > t && ts < cap - 1e-9 * h_prop {
+                    cap = ts;
+                }
             }
-        }
-        let tn = if lattice.is_some() { prop } else { capped(prop, cap, h_prop) };
+            capped(prop, cap, h_prop)
+        };
         let h = if tn == prop { controller.step_length(t, tn) } else { tn - t };
-        increments(scheme.get(), path, ws, m, needs_dz, t, tn)?;
+        increments(scheme.get(), path, ws, m, halves, needs_dz, t, tn)?;
         if keep_prev {
             ws.x_prev.copy_from_slice(x.get());
         }
@@ -476,7 +467,7 @@ fn integrate<M: Sde, E: Events<M>>(
                     let hh = tn - t;
                     if ts > t + 1e-9 * hh && ts < tn - 1e-9 * hh {
                         x.get().copy_from_slice(&ws.x_prev);
-                        increments(scheme.get(), path, ws, m, needs_dz, t, ts)?;
+                        increments(scheme.get(), path, ws, m, halves, needs_dz, t, ts)?;
                         let dz: &[f64] = if needs_dz { &ws.dz } else { &[] };
                         scheme.get().step(model.get(), t, ts - t, x.get(), &ws.dw, dz);
                         stats.drift_evals += scheme.get().drift_evals_per_step() as u64;
@@ -512,6 +503,7 @@ fn integrate<M: Sde, E: Events<M>>(
                 let mdl: &M = &**mdl;
                 if let SchemeRef::Owned(s, rebuild) = &mut scheme {
                     **s = rebuild(mdl)?;
+                    halves = s.needs_halves();
                 }
                 m = mdl.diffusion().noise_dim();
                 ws.keys.clear();

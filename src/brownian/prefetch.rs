@@ -36,10 +36,6 @@ impl<P: BrownianPath> Prefetch<P> {
         Prefetch { inner, min_dim, threads: rayon::current_num_threads() > 1, dw: vec![0.0; m], dz: vec![0.0; m], ready: None }
     }
 
-    /// The wrapped path.
-    pub fn inner(&self) -> &P {
-        &self.inner
-    }
 }
 
 impl<P: BrownianPath> BrownianPath for Prefetch<P> {

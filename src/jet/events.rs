@@ -72,8 +72,8 @@ impl Events<JetModel> for JetEvents {
 pub fn hermite_crossing(t0: f64, t1: f64, x0: f64, v0: f64, x1: f64, v1: f64, target: f64) -> f64 {
     let h = t1 - t0;
     let at = |s: f64| {
-        let (s2, s3) = (s * s, s * s * s);
-        (2.0 * s3 - 3.0 * s2 + 1.0) * x0 + (s3 - 2.0 * s2 + s) * h * v0 + (-2.0 * s3 + 3.0 * s2) * x1 + (s3 - s2) * h * v1
+        let b = hermite_basis(s);
+        b[0] * x0 + b[1] * h * v0 + b[2] * x1 + b[3] * h * v1
     };
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..60 {
@@ -81,6 +81,16 @@ pub fn hermite_crossing(t0: f64, t1: f64, x0: f64, v0: f64, x1: f64, v1: f64, ta
         if at(mid) < target { lo = mid } else { hi = mid }
     }
     t0 + h * 0.5 * (lo + hi)
+}
+
+/// The cubic Hermite basis at `s ∈ [0, 1]`, `[h₀₀, h₁₀, h₀₁, h₁₁]`: the interpolant of values
+/// `y0, y1` and slopes `v0, v1` over a step `h` is `h₀₀y0 + h₁₀·h·v0 + h₀₁y1 + h₁₁·h·v1` (the
+/// contact and release location here, the late samples inside adaptive steps in
+/// [`super::record::interpolate`]).
+#[inline]
+pub fn hermite_basis(s: f64) -> [f64; 4] {
+    let (s2, s3) = (s * s, s * s * s);
+    [2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2]
 }
 
 /// A collector contact: the bead's permanent id, its contact time (s), its position at the
@@ -141,8 +151,8 @@ pub(crate) fn locate_event(model: &JetModel, x0: &[f64], x1: &[f64], t0: f64, t1
             let (p0, p1) = (JetModel::r(x0, 1), JetModel::r(x1, 1));
             let (v0, v1) = (JetModel::v(x0, n, 1), JetModel::v(x1, n, 1));
             let g = |s: f64| {
-                let (s2, s3) = (s * s, s * s * s);
-                let r = p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + v0 * ((s3 - 2.0 * s2 + s) * h) + p1 * (-2.0 * s3 + 3.0 * s2) + v1 * ((s3 - s2) * h);
+                let b = hermite_basis(s);
+                let r = p0 * b[0] + v0 * (b[1] * h) + p1 * b[2] + v1 * (b[3] * h);
                 (r - model.nozzle.position(t0 + s * h)).norm() - 2.0 * l
             };
             let (mut lo, mut hi) = (0.0, 1.0);

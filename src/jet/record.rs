@@ -445,8 +445,7 @@ pub fn interpolate(model: &JetModel, t0: f64, t1: f64, x0: &[f64], x1: &[f64], t
     out.resize(x1.len(), 0.0);
     let h = t1 - t0;
     let s = (t - t0) / h;
-    let (s2, s3) = (s * s, s * s * s);
-    let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
+    let [h00, h10, h01, h11] = super::events::hermite_basis(s);
     for i in 0..3 * n {
         out[i] = if model.beads.frozen[i / 3] {
             x1[i]

@@ -533,7 +533,7 @@ pub fn run_guarded(scene: &Scene, cfg: &RunConfig, check: &mut StepCheck<'_>) ->
 }
 
 /// Beads from which a fixed-step run on more than one thread draws the next step's Brownian
-/// increments (`NoiseAhead`) beside the current step. A draw costs ≈ 15 ns per Wiener
+/// increments beside the current step ([`crate::brownian::Prefetch`], 3 components a bead). A draw costs ≈ 15 ns per Wiener
 /// component (3 per bead; `GridPath`), the join ≈ 1 µs: from 32 beads the draw is worth
 /// moving off the step's thread.
 pub const NOISE_AHEAD_MIN: usize = 32;
@@ -541,8 +541,8 @@ pub const NOISE_AHEAD_MIN: usize = 32;
 /// One fixed step of `sch` from `t` to `t + h` with the increments `dw`, `dz`; with `next =
 /// (path, t1, t2, dw_next, dz_next)`, the path's increments over the next step `[t1, t2]` are
 /// drawn into `dw_next`, `dz_next` beside it (`rayon::join`: on a second worker if one is free,
-/// else in turn). Returns whether that draw succeeded (`false` without `next`). What a
-/// fixed-step run does per step (`NoiseAhead`); public for the benches.
+/// else in turn). Returns whether that draw succeeded (`false` without `next`). The same join
+/// as the solve loop's with a [`crate::brownian::Prefetch`] path, as one call for the benches.
 #[allow(clippy::type_complexity, clippy::too_many_arguments)]
 pub fn step_drawing_ahead(
     sch: &mut dyn Scheme<JetModel>,
