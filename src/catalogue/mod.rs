@@ -3,7 +3,7 @@
 //!
 //! Every problem implements [`TestProblem`] (an [`Sde`] plus its exact answers). The
 //! object-safe [`crate::study::Problem`], implemented for every `TestProblem`, is what the CLI
-//! and the studies use to run a problem chosen by name ([`crate::study::problem`],
+//! and the studies use to run a problem chosen by name ([`crate::study::problem()`],
 //! [`crate::study::all_problems`]); it lives with the studies it forwards to, so this module
 //! imports none of them.
 

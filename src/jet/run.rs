@@ -1,5 +1,5 @@
 //! Running a jet: the run options ([`RunConfig`], [`JetScheme`], [`JetPath`],
-//! [`JetAdaptive`]), one trajectory ([`run`]) and ensembles ([`ensemble`]).
+//! [`JetAdaptive`]), one trajectory ([`run`]) and ensembles ([`super::ensemble`]).
 //!
 //! A run is the one time loop, [`crate::solve::solve_events`], on the jet model with the
 //! jet's events ([`super::events::JetEvents`]: insertion, release, freezing and removal at the
