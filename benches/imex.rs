@@ -19,7 +19,7 @@ use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::imex::{BlockCholesky, FaerCholesky, ImexSolver, ImexTheta};
 use jetsde::jet::model::JetModel;
 use jetsde::jet::legacy::LegacyJetspin;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::{self, Scheme, SchemeName};
 use jetsde::sde::{Diffusion, Sde};
@@ -33,7 +33,7 @@ const RESET_EVERY: u32 = 4096;
 
 fn state() -> (JetModel, Vec<f64>) {
     let sc = Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml")).expect("bundled scene");
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(T), seed: 317, trajectory: 0, print_every: T, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-7, stop: Stop::Time(T), seed: 317, trajectory: 0, print_every: T, ..Default::default() };
     run::run_to_state(&sc, &c).expect("case II runs")
 }
 

@@ -21,7 +21,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use jetsde::jet::model::JetModel;
 use jetsde::jet::params::{DragLaw, LiftLength, TensionOnly};
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::{Scene, SceneFile};
 use jetsde::sde::Sde;
 use nalgebra::Vector3;
@@ -99,7 +99,7 @@ fn fused(m: &JetModel, t: f64, x: &[f64], out: &mut [f64], len: &mut [f64], tan:
 
 fn terms(c: &mut Criterion) {
     let base = scene();
-    let cfg = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(9e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let cfg = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-7, stop: Stop::Time(9e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let (m0, x) = run::run_to_state(&base, &cfg).expect("case II runs");
     let t = 9e-3;
     let n = m0.n();

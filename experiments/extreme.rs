@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use jetsde::jet::diagnose::guarded;
-use jetsde::jet::run::JetScheme;
+use jetsde::scheme::SchemeName;
 use jetsde::jet::scene::Scene;
 use jetsde::report::CsvOut;
 
@@ -49,7 +49,7 @@ pub fn scene_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/extreme")
 }
 
-type Plan = (Vec<(String, Scene)>, Vec<JetScheme>);
+type Plan = (Vec<(String, Scene)>, Vec<SchemeName>);
 
 fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
     let c = cfg.get(t);
@@ -68,7 +68,7 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
     if c.schemes.is_empty() {
         return Err(common::invalid(cfg, t, "schemes", &c.schemes, "name at least one jet scheme"));
     }
-    let schemes = c.schemes.iter().map(|s| JetScheme::parse(s).map_err(|e| common::invalid(cfg, t, "schemes", s, e))).collect::<Result<Vec<_>>>()?;
+    let schemes = c.schemes.iter().map(|s| jetsde::jet::schemes::parse(s).map_err(|e| common::invalid(cfg, t, "schemes", s, e))).collect::<Result<Vec<_>>>()?;
     for (key, v) in [("until_s", c.until_s), ("dt_s", c.dt_s)] {
         if let Some(u) = v {
             if !(u > 0.0 && u.is_finite()) {
@@ -106,13 +106,13 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             _ => 3e-3,
         });
         let dt = c.dt_s.unwrap_or(run.dt_s);
-        let o = guarded(sc, scheme, dt, until, c.v_cap_m_s);
+        let o = guarded(sc, *scheme, dt, until, c.v_cap_m_s);
         let (mut vdt, mut vstatus, mut vmax) = (f64::NAN, String::new(), f64::NAN);
         if let Some(d) = &o.diagnosis {
             if d.h_stable.is_finite() && d.h_stable > 0.0 && d.h_stable < dt {
                 vdt = d.h_stable;
                 if (until / d.h_stable) as u64 <= c.max_verify_steps {
-                    let v = guarded(sc, scheme, d.h_stable, until, c.v_cap_m_s);
+                    let v = guarded(sc, *scheme, d.h_stable, until, c.v_cap_m_s);
                     vstatus = v.status.to_string();
                     vmax = v.max_veq;
                 } else {

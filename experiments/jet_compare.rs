@@ -11,7 +11,7 @@ use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use jetsde::jet::compare::{CompareConfig, compare};
-use jetsde::jet::run::JetScheme;
+use jetsde::scheme::SchemeName;
 use jetsde::jet::scene::Scene;
 use jetsde::plot::{LogLog, Series};
 use jetsde::report::CsvOut;
@@ -40,13 +40,13 @@ pub struct Config {
     stability_span_s: f64,
 }
 
-type Plan = (Scene, Vec<JetScheme>, JetScheme, JetScheme);
+type Plan = (Scene, Vec<SchemeName>, SchemeName, SchemeName);
 
 fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
     let c = cfg.get(t);
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(&c.scene);
     let sc = Scene::load(&path).map_err(|e| common::invalid(cfg, t, "scene", &c.scene, e))?;
-    let parse = |key: &str, s: &str| JetScheme::parse(s).map_err(|e| common::invalid(cfg, t, key, s, e));
+    let parse = |key: &str, s: &str| jetsde::jet::schemes::parse(s).map_err(|e| common::invalid(cfg, t, key, s, e));
     if c.schemes.is_empty() {
         return Err(common::invalid(cfg, t, "schemes", &c.schemes, "name at least one jet scheme"));
     }

@@ -106,7 +106,7 @@ fn check(cfg: &Loaded<Config>, t: Tier) -> Result<Plan> {
     }
     for (key, v) in [("late_scheme", &c.late_scheme), ("table2_scheme", &c.table2_scheme)] {
         if let Some(s) = v {
-            run::JetScheme::parse(s).map_err(|e| common::invalid(cfg, t, key, s, e))?;
+            jetsde::jet::schemes::parse(s).map_err(|e| common::invalid(cfg, t, key, s, e))?;
         }
     }
     if !(c.after_first_hit_s >= 0.0 && c.after_first_hit_s.is_finite()) {

@@ -97,6 +97,24 @@ pub trait Sde: Sync {
     fn kinetic(&self) -> Option<&dyn KineticSplit> {
         None
     }
+
+    /// Why this model refuses a scheme the registry could otherwise build for it, as a
+    /// sentence naming what to use instead (the registry answers `Error::Incompatible` with
+    /// it); `None` (the default) admits every scheme its noise structure allows. A model
+    /// refuses where a scheme would run but be the wrong tool: the jet refuses drift-implicit
+    /// schemes (a dense finite-difference Jacobian of the whole jet per Newton iteration).
+    fn refuses(&self, _scheme: &SchemeFacts<'_>) -> Option<String> {
+        None
+    }
+}
+
+/// What a model is told about a scheme it may refuse ([`Sde::refuses`]).
+#[derive(Debug, Clone, Copy)]
+pub struct SchemeFacts<'a> {
+    /// The scheme's name on the command line.
+    pub name: &'a str,
+    /// Whether the scheme treats the whole drift implicitly (Newton on `I − γJ_a`).
+    pub drift_implicit: bool,
 }
 
 /// Optional model capability: the drift Jacobian `J_a(t, x) = ∂a/∂x`.

@@ -2,7 +2,7 @@
 
 use jetsde::brownian::{BrownianPath, GridPath, rng::trajectory_key};
 use jetsde::jet::model::JetModel;
-use jetsde::jet::run::{self, JetPath, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, JetPath, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::{self, SchemeName};
 use jetsde::sde::{Diffusion, Sde};
@@ -11,7 +11,7 @@ fn scene(name: &str) -> Scene {
     Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(name)).unwrap()
 }
 
-fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64, path: JetPath) -> RunConfig {
+fn cfg(scheme: SchemeName, dt: f64, until: f64, seed: u64, path: JetPath) -> RunConfig {
     RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until, path, ..Default::default() }
 }
 
@@ -31,7 +31,7 @@ fn lead(sc: &Scene, c: &RunConfig) -> (usize, [f64; 6]) {
 fn grid_default_is_the_grid_path_bit_for_bit() {
     let sc = scene("paper-case-2.toml");
     let (dt, k) = (1e-7, 200u64);
-    let c = cfg(JetScheme::Generic(SchemeName::Sra3), dt, k as f64 * dt, 7, JetPath::default());
+    let c = cfg(SchemeName::Sra3, dt, k as f64 * dt, 7, JetPath::default());
     assert_eq!(c.path, JetPath::Grid);
     let (m_run, x_run) = run::run_to_state(&sc, &c).unwrap();
     let (model, mut x) = JetModel::from_scene(&sc, 7, 0).unwrap();
@@ -68,7 +68,7 @@ fn tree_path_runs_converge_to_each_other() {
     sc.spec.events.insertion = false;
     let t_end = 2e-4;
     let base = 4e-8;
-    let s = JetScheme::Generic(SchemeName::Sra3);
+    let s = SchemeName::Sra3;
     let tree = JetPath::tree_for(&[base, base / 16.0]).unwrap();
     assert_eq!(tree, JetPath::Tree { cell: base / 16.0 });
     let dist = |a: &[f64; 6], b: &[f64; 6]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
@@ -111,7 +111,7 @@ fn case2() -> Scene {
     sc
 }
 
-fn adaptive(scheme: JetScheme, tol: f64, until: Stop, seed: u64, path: JetPath) -> RunConfig {
+fn adaptive(scheme: SchemeName, tol: f64, until: Stop, seed: u64, path: JetPath) -> RunConfig {
     RunConfig { scheme, stop: until, seed, print_every: 1.0, path, adaptive: Some(JetAdaptive::new(tol)), ..Default::default() }
 }
 
@@ -126,7 +126,7 @@ fn adaptive_runs_converge_to_the_fixed_reference_on_the_same_path() {
     let mut sc = case2();
     sc.spec.events.insertion = false;
     let t_end = 2e-4;
-    let s = JetScheme::Generic(SchemeName::Sra3);
+    let s = SchemeName::Sra3;
     let tree = JetPath::Tree { cell: 2.5e-9 };
     let dist = |a: &[f64; 6], b: &[f64; 6]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
     for seed in [1u64, 2, 3] {
@@ -156,7 +156,7 @@ fn collector_contact_is_located_inside_adaptive_steps() {
     let mut sc = case2();
     sc.spec.events.insertion = false;
     sc.spec.setup.collector_distance_m = 1e-3;
-    let s = JetScheme::Generic(SchemeName::Sra3);
+    let s = SchemeName::Sra3;
     let tree = JetPath::Tree { cell: 1e-9 };
     let first = Stop::FirstHit { max_time: 0.1 };
     let mut rc = cfg(s, 1e-8, 0.1, 4, tree);
@@ -188,7 +188,7 @@ fn collector_contact_is_located_inside_adaptive_steps() {
 #[test]
 fn insertion_inside_adaptive_steps_follows_the_bead_set() {
     let sc = case2();
-    let s = JetScheme::Generic(SchemeName::Sra3);
+    let s = SchemeName::Sra3;
     let tree = JetPath::Tree { cell: 1e-9 };
     let t_end = 5e-4;
     let (nr, xr) = lead(&sc, &cfg(s, 2e-9, t_end, 5, tree));
@@ -212,13 +212,13 @@ fn insertion_inside_adaptive_steps_follows_the_bead_set() {
 #[test]
 fn adaptive_errors_are_clear() {
     let sc = case2();
-    let s = JetScheme::Generic(SchemeName::Sra3);
+    let s = SchemeName::Sra3;
     let stop = Stop::Time(1e-4);
     let e = run::run(&sc, &adaptive(s, 1e-3, stop, 1, JetPath::Grid), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("--path") && e.contains("tree"), "{e}");
     let e = run::run(&sc, &adaptive(s, -1.0, stop, 1, JetPath::Tree { cell: 1e-9 }), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("--tol"), "{e}");
-    let mut c = adaptive(JetScheme::Legacy, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 });
+    let mut c = adaptive(jetsde::jet::schemes::LEGACY, 1e-3, stop, 1, JetPath::Tree { cell: 1e-9 });
     c.adaptive.as_mut().unwrap().estimator = jetsde::study::Estimator::Embedded;
     let e = run::run(&sc, &c, None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("embedded") && e.contains("doubling"), "{e}");
@@ -283,7 +283,7 @@ fn adaptive_and_fixed_runs_record_the_same_late_window() {
     let out: Vec<([f64; 6], bool)> = runs
         .par_iter()
         .map(|&(ad, i)| {
-            let mut c = if ad { adaptive(JetScheme::Generic(SchemeName::Sra3), 2.37e-3, until, 21, tree) } else { cfg(JetScheme::Legacy, 1e-7, 0.012, 21, tree) };
+            let mut c = if ad { adaptive(SchemeName::Sra3, 2.37e-3, until, 21, tree) } else { cfg(jetsde::jet::schemes::LEGACY, 1e-7, 0.012, 21, tree) };
             c.trajectory = i;
             c.print_every = 1e-3;
             late_record(&sc, &c, &root.join(format!("{}-{i}", if ad { "adaptive" } else { "fixed" })))

@@ -63,14 +63,15 @@ fn unknown_names_list_the_valid_ones() {
     assert!(e.contains("ou") && e.contains("gbm") && e.contains("kubo"), "{e}");
 }
 
-/// Counts drift evaluations of the wrapped model.
-struct Counting<'a, P> {
-    inner: &'a P,
+/// Counts drift evaluations of the wrapped model (owned: the registry builds for `'static`
+/// models, which a model's own schemes need to be told apart by type).
+struct Counting<P> {
+    inner: P,
     evals: AtomicUsize,
     groups: bool,
 }
 
-impl<P: Sde> Sde for Counting<'_, P> {
+impl<P: Sde> Sde for Counting<P> {
     type Diffusion = P::Diffusion;
     fn dim(&self) -> usize {
         self.inner.dim()
@@ -87,8 +88,8 @@ impl<P: Sde> Sde for Counting<'_, P> {
     }
 }
 
-fn check_counts<P: TestProblem>(p: &P, groups: bool) {
-    let c = Counting { inner: p, evals: AtomicUsize::new(0), groups };
+fn check_counts<P: TestProblem + Clone>(p: &P, groups: bool) {
+    let c = Counting { inner: p.clone(), evals: AtomicUsize::new(0), groups };
     let m = p.diffusion().noise_dim();
     for s in SchemeName::ALL {
         let Ok(mut sch) = scheme::build(&c, s, "counting") else { continue };
@@ -114,6 +115,6 @@ fn declared_drift_evaluations_are_the_real_ones() {
     // Grouped Platen: 2G + 3 with G = 2 axes for the 6 noise columns; naive: 2m + 1 = 13.
     let grouped = scheme::build(&t3, SchemeName::Platen15, "t3").unwrap();
     assert_eq!(grouped.drift_evals_per_step(), 7);
-    let c = Counting { inner: &t3, evals: AtomicUsize::new(0), groups: false };
+    let c = Counting { inner: t3.clone(), evals: AtomicUsize::new(0), groups: false };
     assert_eq!(scheme::build(&c, SchemeName::Platen15, "t3").unwrap().drift_evals_per_step(), 13);
 }

@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use jetsde::jet::run::{self, JetPath, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, JetPath, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
 mod csv_rows;
@@ -113,7 +113,7 @@ fn dt_scene_end_to_end_recommends_a_step_that_meets_its_criterion() {
     let cell = meta["config"]["runs"]["cell"].as_f64().unwrap();
     let sc = Scene::load(&scene).unwrap();
     let hit = |dt: f64, p: u64| {
-        let c = RunConfig { scheme: JetScheme::Legacy, dt, stop: Stop::FirstHit { max_time: 1.0 }, seed: 3, trajectory: p, print_every: 1.0, path: JetPath::Tree { cell }, ..RunConfig::default() };
+        let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt, stop: Stop::FirstHit { max_time: 1.0 }, seed: 3, trajectory: p, print_every: 1.0, path: JetPath::Tree { cell }, ..RunConfig::default() };
         run::run(&sc, &c, None, &|_| {}).unwrap().first_hit.unwrap()
     };
     let (mut et, mut el) = (0.0, 0.0);

@@ -57,8 +57,8 @@ fn platen_without_noise_is_heun() {
 }
 
 /// Wrapper hiding a model's noise groups, to run Platen in its naive form.
-struct Naive<'a, P>(&'a P);
-impl<P: Sde> Sde for Naive<'_, P> {
+struct Naive<P>(P);
+impl<P: Sde> Sde for Naive<P> {
     type Diffusion = P::Diffusion;
     fn dim(&self) -> usize {
         self.0.dim()
@@ -71,7 +71,7 @@ impl<P: Sde> Sde for Naive<'_, P> {
     }
 }
 
-fn platen_step<M: Sde<Diffusion = ConstantNoise>>(m: &M, h: f64, x0: &[f64], dw: &[f64], dz: &[f64]) -> Vec<f64> {
+fn platen_step<M: Sde<Diffusion = ConstantNoise> + 'static>(m: &M, h: f64, x0: &[f64], dw: &[f64], dz: &[f64]) -> Vec<f64> {
     let mut s = scheme::build(m, SchemeName::Platen15, "x").unwrap();
     let mut x = x0.to_vec();
     s.step(m, 0.0, h, &mut x, dw, dz);
@@ -96,7 +96,7 @@ fn grouped_platen_equals_naive_on_linear_beads() {
     for h in [0.1, 0.01] {
         let (dw, dz) = increments(6, h);
         let g = platen_step(&p, h, &x0, &dw, &dz);
-        let n = platen_step(&Naive(&p), h, &x0, &dw, &dz);
+        let n = platen_step(&Naive(p.clone()), h, &x0, &dw, &dz);
         for (a, b) in g.iter().zip(&n) {
             assert!((a - b).abs() < 1e-12 * (1.0 + b.abs()), "{a} vs {b}");
         }
@@ -107,6 +107,7 @@ fn grouped_platen_equals_naive_on_linear_beads() {
 /// along a tilted tangent (couples a bead's x and y velocities), neighbour springs, noise on
 /// the velocities grouped by axis. Cross-bead mixed second derivatives vanish, so grouped
 /// and naive Platen agree to O(h^{5/2}) per step (methods.md §1.4.4).
+#[derive(Clone)]
 struct DragChain {
     tangents: Vec<(f64, f64)>,
     noise: ConstantNoise,
@@ -164,7 +165,7 @@ fn grouped_platen_matches_naive_to_order_five_halves() {
     for h in [1e-2, 5e-3, 2.5e-3, 1.25e-3] {
         let (dw, dz) = increments(6, h);
         let g = platen_step(&p, h, &x0, &dw, &dz);
-        let n = platen_step(&Naive(&p), h, &x0, &dw, &dz);
+        let n = platen_step(&Naive(p.clone()), h, &x0, &dw, &dz);
         let d = g.iter().zip(&n).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
         assert!(d > 0.0, "nonlinear: the forms must differ at some order");
         diffs.push(d);

@@ -13,7 +13,7 @@ use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::imex::{BlockCholesky, BlockTridiag, FaerCholesky, ImexSolver, ImexTheta};
 use jetsde::jet::model::{JetModel, drag_flow_speed, maxwell_exponential};
 use jetsde::jet::params::DragLaw;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::{NoiseTable, Scene, StressModel, ViscoelasticTable};
 use jetsde::scheme::{Scheme, SchemeName, Theta};
 use jetsde::sde::{Diffusion, Sde};
@@ -47,12 +47,12 @@ fn scene(name: &str) -> Scene {
     Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(name)).unwrap()
 }
 
-fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64) -> RunConfig {
+fn cfg(scheme: SchemeName, dt: f64, until: f64, seed: u64) -> RunConfig {
     RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until, ..Default::default() }
 }
 
-fn imex(theta: f64, solver: ImexSolver) -> JetScheme {
-    JetScheme::Imex { theta: Theta::new(theta).unwrap(), solver }
+fn imex(theta: f64, solver: ImexSolver) -> SchemeName {
+    jetsde::jet::schemes::imex(Theta::new(theta).unwrap(), solver)
 }
 
 /// Case II with only the named force tables (nozzle still perturbed unless `still`).
@@ -113,21 +113,21 @@ fn max_abs(v: &[f64]) -> f64 {
 /// and the imposed stretch are clear errors (no panic).
 #[test]
 fn names_and_refusals() {
-    assert_eq!(JetScheme::parse("imex").unwrap(), imex(1.0, ImexSolver::BlockThomas));
-    assert_eq!(JetScheme::parse("imex:0.5").unwrap(), imex(0.5, ImexSolver::BlockThomas));
-    assert_eq!(JetScheme::parse(" imex-faer:0.75 ").unwrap(), imex(0.75, ImexSolver::Faer));
-    assert_eq!(JetScheme::parse("imex-faer").unwrap().name(), "imex-faer");
+    assert_eq!(jetsde::jet::schemes::parse("imex").unwrap(), imex(1.0, ImexSolver::BlockThomas));
+    assert_eq!(jetsde::jet::schemes::parse("imex:0.5").unwrap(), imex(0.5, ImexSolver::BlockThomas));
+    assert_eq!(jetsde::jet::schemes::parse(" imex-faer:0.75 ").unwrap(), imex(0.75, ImexSolver::Faer));
+    assert_eq!(jetsde::jet::schemes::parse("imex-faer").unwrap().as_str(), "imex-faer");
     for bad in ["imex:0.3", "imex:1.5", "imex:x"] {
-        let e = JetScheme::parse(bad).unwrap_err().to_string();
+        let e = jetsde::jet::schemes::parse(bad).unwrap_err().to_string();
         assert!(e.contains("θ of scheme `imex`") && e.contains("[0.5, 1]"), "{bad}: {e}");
     }
     for name in ["imex", "imex:0.5", "imex-faer:0.75", "legacy-jetspin", "baoab-j", "theta-em:1"] {
         // `theta-em` is refused on the jet, but its spelling is SchemeName's.
-        if let Ok(s) = JetScheme::parse(name) {
+        if let Ok(s) = jetsde::jet::schemes::parse(name) {
             assert_eq!(s.to_string(), name, "Display reads back");
         }
     }
-    let e = JetScheme::parse("imexx").unwrap_err().to_string();
+    let e = jetsde::jet::schemes::parse("imexx").unwrap_err().to_string();
     assert!(e.contains("imex[:θ]"), "{e}");
     // Kelvin–Voigt (allowed only without noise by the scene) is refused by the scheme.
     let mut kv = scene("no-air-jet.toml");
@@ -597,7 +597,7 @@ fn block_thomas_and_faer_agree_on_random_systems() {
 #[test]
 fn block_thomas_and_faer_agree_on_a_jet_state() {
     let sc = scene("paper-case-2.toml");
-    let (m, x0) = run::run_to_state(&sc, &cfg(JetScheme::Legacy, 2e-7, 6e-3, 4)).unwrap();
+    let (m, x0) = run::run_to_state(&sc, &cfg(jetsde::jet::schemes::LEGACY, 2e-7, 6e-3, 4)).unwrap();
     let n = m.n();
     eprintln!("jet state: {n} beads, pending {:?}", m.pending.is_some());
     assert!(n > 20);
@@ -646,8 +646,8 @@ fn step_does_not_allocate() {
 // Stability on the paper's case II
 // ---------------------------------------------------------------------------------------------
 
-fn finite_run(sc: &Scene, s: JetScheme, dt: f64, until: f64, seed: u64) -> run::RunResult {
-    let r = run::run(sc, &cfg(s, dt, until, seed), None, &|_| {}).unwrap_or_else(|e| panic!("{} at {dt:e}: {e}", s.name()));
+fn finite_run(sc: &Scene, s: SchemeName, dt: f64, until: f64, seed: u64) -> run::RunResult {
+    let r = run::run(sc, &cfg(s, dt, until, seed), None, &|_| {}).unwrap_or_else(|e| panic!("{} at {dt:e}: {e}", s.as_str()));
     assert!(r.last.lambda.is_finite() && r.last.lead.iter().all(|v| v.is_finite()));
     r
 }
@@ -674,16 +674,16 @@ fn case_two_at_large_steps() {
         }
     }
     for dt in [1e-4, 1e-5] {
-        let r = finite_run(&sc, JetScheme::Legacy, dt, 0.02, 3);
+        let r = finite_run(&sc, jetsde::jet::schemes::LEGACY, dt, 0.02, 3);
         eprintln!("case II legacy-jetspin, h = {dt:e}: finite, n = {}, λ = {:.3} m, t_first = {:?}", r.last.n, r.last.lambda, r.first_hit.map(|f| f.t_first));
     }
-    let e = run::run(&sc, &cfg(JetScheme::Legacy, 1e-3, 0.05, 3), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-3, 0.05, 3), None, &|_| {}).unwrap_err().to_string();
     eprintln!("case II legacy-jetspin, h = 1e-3: {e}");
     assert!(e.contains("diverged"), "{e}");
     finite_run(&sc, imex(1.0, ImexSolver::BlockThomas), 1e-3, 0.05, 3);
     let mut stiff = sc.clone();
     stiff.material.viscosity /= 100.0;
-    let e = run::run(&stiff, &cfg(JetScheme::Legacy, 1e-4, 0.02, 3), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&stiff, &cfg(jetsde::jet::schemes::LEGACY, 1e-4, 0.02, 3), None, &|_| {}).unwrap_err().to_string();
     eprintln!("case II, μ/100, legacy-jetspin, h = 1e-4: {e}");
     assert!(e.contains("diverged") && e.contains("bead id"), "{e}");
     for dt in [1e-4, 1e-5] {
@@ -693,7 +693,7 @@ fn case_two_at_large_steps() {
     }
     // At 1e-5 the explicit scheme stays finite on the stiff case but its jet is not one: the
     // first hit at ~0.5 ms instead of ~10 ms (every converged run, IMEX included, gives ~10 ms).
-    if let Ok(r) = run::run(&stiff, &cfg(JetScheme::Legacy, 1e-5, 0.02, 3), None, &|_| {}) {
+    if let Ok(r) = run::run(&stiff, &cfg(jetsde::jet::schemes::LEGACY, 1e-5, 0.02, 3), None, &|_| {}) {
         eprintln!("case II, μ/100, legacy-jetspin, h = 1e-5: finite, t_first = {:?}, λ = {:.3} m", r.first_hit.map(|f| f.t_first), r.last.lambda);
     }
 }
@@ -772,7 +772,7 @@ fn exponential_stress_update_is_exact_on_the_maxwell_stretch() {
     for sigma0 in [0.0, -150.0] {
         sc.material.nozzle_stress = sigma0;
         for t in [tau, 5.0 * tau] {
-            let (m, x) = run::run_to_state(&sc, &cfg(JetScheme::Generic(SchemeName::BaoabJ), tau / 4.0, t, 1)).unwrap();
+            let (m, x) = run::run_to_state(&sc, &cfg(SchemeName::BaoabJ, tau / 4.0, t, 1)).unwrap();
             assert_eq!(m.n(), 1);
             let want = sigma0 * (-t / tau).exp() + mu * rate * (1.0 - (-t / tau).exp());
             eprintln!("baoab-j maxwell stretch σ₀ = {sigma0}, t = {t:e}: σ = {}, exact {want}", x[6]);
@@ -853,7 +853,7 @@ fn drag_flow_is_exact() {
 #[test]
 fn baoab_j_runs_on_case_two() {
     let sc = scene("paper-case-2.toml");
-    let baoab = JetScheme::Generic(SchemeName::BaoabJ);
+    let baoab = SchemeName::BaoabJ;
     let (m, mut x) = JetModel::with_beads(&sc, 1, 0, 10).unwrap();
     let mut s = jetsde::scheme::build(&m, SchemeName::BaoabJ, "case II").unwrap();
     let dw = increments(&m, 1e-7, 1);

@@ -46,19 +46,20 @@ use common::allocs;
 // ---------------------------------------------------------------------------------------------
 
 /// Forwards drift and diffusion only: no Jacobian (finite-difference path) and no kinetic
-/// split (BAOAB-J fallback). Counts drift evaluations.
-struct Bare<'a, P> {
-    inner: &'a P,
+/// split (BAOAB-J is refused). Counts drift evaluations. Owns the model (the registry builds
+/// for `'static` models).
+struct Bare<P> {
+    inner: P,
     evals: AtomicUsize,
 }
 
-impl<'a, P> Bare<'a, P> {
-    fn new(inner: &'a P) -> Self {
+impl<P> Bare<P> {
+    fn new(inner: P) -> Self {
         Bare { inner, evals: AtomicUsize::new(0) }
     }
 }
 
-impl<P: Sde> Sde for Bare<'_, P> {
+impl<P: Sde> Sde for Bare<P> {
     type Diffusion = P::Diffusion;
     fn dim(&self) -> usize {
         self.inner.dim()
@@ -73,12 +74,12 @@ impl<P: Sde> Sde for Bare<'_, P> {
 }
 
 /// Forwards every capability; counts drift and conservative-force evaluations together.
-struct Caps<'a, P> {
-    inner: &'a P,
+struct Caps<P> {
+    inner: P,
     evals: AtomicUsize,
 }
 
-impl<P: Sde> Sde for Caps<'_, P> {
+impl<P: Sde> Sde for Caps<P> {
     type Diffusion = P::Diffusion;
     fn dim(&self) -> usize {
         self.inner.dim()
@@ -98,7 +99,7 @@ impl<P: Sde> Sde for Caps<'_, P> {
     }
 }
 
-impl<P: Sde> KineticSplit for Caps<'_, P> {
+impl<P: Sde> KineticSplit for Caps<P> {
     fn conservative(&self, t: f64, x: &[f64], out: &mut [f64]) {
         self.evals.fetch_add(1, Ordering::Relaxed);
         self.inner.kinetic().unwrap().conservative(t, x, out)
@@ -224,18 +225,18 @@ fn theta_identities() {
 /// counter is the sum over the run.
 #[test]
 fn declared_drift_evaluations_are_the_real_ones() {
-    fn check<P: TestProblem>(p: &P) {
+    fn check<P: TestProblem + Clone>(p: &P) {
         let m = p.diffusion().noise_dim();
         let dw = vec![0.01; m];
         let dz = vec![0.001; m];
         for s in SchemeName::IMPLICIT {
-            let bare = Bare::new(p);
+            let bare = Bare::new(p.clone());
             if let Ok(mut sch) = scheme::build(&bare, s, "bare") {
                 let mut x = p.x0();
                 sch.step(&bare, 0.0, 0.01, &mut x, &dw, &dz);
                 assert_eq!(bare.evals.load(Ordering::Relaxed), sch.drift_evals_per_step(), "{s} bare on {}", p.info().name);
             }
-            let caps = Caps { inner: p, evals: AtomicUsize::new(0) };
+            let caps = Caps { inner: p.clone(), evals: AtomicUsize::new(0) };
             if let Ok(mut sch) = scheme::build(&caps, s, "caps") {
                 let mut x = p.x0();
                 for k in 0..3 {
@@ -265,7 +266,7 @@ fn declared_drift_evaluations_are_the_real_ones() {
 
     // solve() sums the per-step counts.
     let p = DoubleWell::standard();
-    let bare = Bare::new(&p);
+    let bare = Bare::new(p.clone());
     // BAOAB-J is refused on a model without a kinetic split (never a silent other algorithm).
     match scheme::build(&bare, SchemeName::BaoabJ, "bare") {
         Err(Error::Incompatible { reason, .. }) => assert!(reason.contains("kinetic"), "{reason}"),
@@ -287,7 +288,7 @@ fn declared_drift_evaluations_are_the_real_ones() {
 /// Counted on this thread only.
 #[test]
 fn implicit_step_loop_does_not_allocate() {
-    fn check<M: Sde>(p: &M, x0: &[f64], t_end: f64, label: &str) {
+    fn check<M: Sde + 'static>(p: &M, x0: &[f64], t_end: f64, label: &str) {
         let n = 500u64;
         let keys: Vec<u64> = (0..p.diffusion().noise_dim()).map(|j| p.noise_key(j)).collect();
         for s in SchemeName::IMPLICIT {
@@ -307,10 +308,10 @@ fn implicit_step_loop_does_not_allocate() {
     }
     let t3 = TiltedDrag::three_beads();
     check(&t3, &t3.x0(), 1.0, "tilted-drag-3");
-    check(&Bare::new(&t3), &t3.x0(), 1.0, "tilted-drag-3 (finite differences, no split)");
+    check(&Bare::new(t3.clone()), &t3.x0(), 1.0, "tilted-drag-3 (finite differences, no split)");
     let k = Kubo::standard();
     check(&k, &k.x0(), 1.0, "kubo");
-    check(&Bare::new(&k), &k.x0(), 1.0, "kubo (finite differences)");
+    check(&Bare::new(k.clone()), &k.x0(), 1.0, "kubo (finite differences)");
     let g = Gbm::strong_set();
     check(&g, &g.x0(), 1.0, "gbm");
     let d = DragLangevin::kink();
@@ -330,7 +331,7 @@ fn implicit_step_loop_does_not_allocate() {
 #[test]
 fn newton_solves_the_stage_equation() {
     let p = DoubleWell::standard();
-    let bare = Bare::new(&p);
+    let bare = Bare::new(p.clone());
     let (h, theta) = (0.3, 0.7);
     let name = SchemeName::ThetaEm(Theta::new(theta).unwrap());
     for x0 in [-1.7, -0.2, 0.5, 1.3, 2.5] {
@@ -385,7 +386,7 @@ impl Sde for Singular {
     }
 }
 
-fn solve_once<M: Sde>(m: &M, s: SchemeName, x: &mut [f64]) -> jetsde::Result<jetsde::solve::SolveStats> {
+fn solve_once<M: Sde + 'static>(m: &M, s: SchemeName, x: &mut [f64]) -> jetsde::Result<jetsde::solve::SolveStats> {
     let mut sch = scheme::build(m, s, "newton-test")?;
     let keys: Vec<u64> = (0..m.diffusion().noise_dim()).map(|j| m.noise_key(j)).collect();
     let mut path = GridPath::new(0.0, 1.0, trajectory_key(1, 0), &keys)?;

@@ -3,7 +3,7 @@
 
 use jetsde::jet::ensemble;
 use jetsde::jet::model::JetModel;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::SchemeName;
 use jetsde::sde::Sde;
@@ -15,7 +15,7 @@ fn scene(name: &str) -> Scene {
     Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes").join(name)).unwrap()
 }
 
-fn cfg(scheme: JetScheme, dt: f64, until: f64, seed: u64) -> RunConfig {
+fn cfg(scheme: SchemeName, dt: f64, until: f64, seed: u64) -> RunConfig {
     RunConfig { scheme, dt, stop: Stop::Time(until), seed, trajectory: 0, print_every: until, ..Default::default() }
 }
 
@@ -39,7 +39,7 @@ fn curvature_of_points_on_a_circle() {
 fn unperturbed_noiseless_jet_stays_on_axis() {
     let mut sc = scene("no-air-jet.toml");
     sc.spec.perturbation = None;
-    let c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 1.5e-3, 1);
+    let c = cfg(SchemeName::HeunWeak2, 1e-8, 1.5e-3, 1);
     let (model, x) = run_state(&sc, &c);
     let n = model.n();
     assert!(n > 10, "beads were inserted: {n}");
@@ -61,8 +61,8 @@ fn run_state(sc: &Scene, c: &RunConfig) -> (JetModel, Vec<f64>) {
 #[test]
 fn noiseless_runs_do_not_depend_on_the_seed() {
     let sc = scene("deterministic-jet.toml");
-    let a = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 5e-4, 1), None, &|_| {}).unwrap();
-    let b = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 5e-4, 99), None, &|_| {}).unwrap();
+    let a = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 5e-4, 1), None, &|_| {}).unwrap();
+    let b = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 5e-4, 99), None, &|_| {}).unwrap();
     assert_eq!(a.last.lambda.to_bits(), b.last.lambda.to_bits());
     assert_eq!(a.last.lead, b.last.lead);
 }
@@ -72,9 +72,9 @@ fn noiseless_runs_do_not_depend_on_the_seed() {
 #[test]
 fn noisy_runs_are_reproducible() {
     let sc = scene("paper-case-2.toml");
-    let a = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
-    let b = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
-    let c = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 3e-4, 6), None, &|_| {}).unwrap();
+    let a = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
+    let b = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 3e-4, 5), None, &|_| {}).unwrap();
+    let c = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 3e-4, 6), None, &|_| {}).unwrap();
     assert_eq!(a.last.lead, b.last.lead);
     assert_eq!(a.phase, b.phase);
     assert_ne!(a.last.lead, c.last.lead);
@@ -88,17 +88,17 @@ fn noisy_runs_are_reproducible() {
 fn every_scheme_runs_on_the_jet() {
     let sc = scene("paper-case-2.toml");
     for s in [
-        JetScheme::Legacy,
-        JetScheme::Generic(SchemeName::Em),
-        JetScheme::Generic(SchemeName::Milstein),
-        JetScheme::Generic(SchemeName::Platen15),
-        JetScheme::Generic(SchemeName::Sra1),
-        JetScheme::Generic(SchemeName::Sra3),
-        JetScheme::Generic(SchemeName::HeunWeak2),
+        jetsde::jet::schemes::LEGACY,
+        SchemeName::Em,
+        SchemeName::Milstein,
+        SchemeName::Platen15,
+        SchemeName::Sra1,
+        SchemeName::Sra3,
+        SchemeName::HeunWeak2,
     ] {
         let r = run::run(&sc, &cfg(s, 1e-8, 2e-4, 3), None, &|_| {}).unwrap();
-        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.name(), r.last);
-        if s == JetScheme::Generic(SchemeName::Platen15) {
+        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.as_str(), r.last);
+        if s == SchemeName::Platen15 {
             // Grouped form: at most 2·3 + 3 = 9 drift evaluations per step whatever the bead
             // count (the naive 2m + 1 = 6N + 1 is used only while it is cheaper, N = 1).
             assert!(r.drift_evals <= 9 * r.steps && 6 * r.last.n as u64 + 1 > 9, "{} evals in {} steps", r.drift_evals, r.steps);
@@ -111,7 +111,7 @@ fn every_scheme_runs_on_the_jet() {
 #[test]
 fn charge_and_ids_across_insertions() {
     let sc = scene("paper-case-2.toml");
-    let (m, _x) = run::run_to_state(&sc, &cfg(JetScheme::Legacy, 1e-8, 1e-3, 2)).unwrap();
+    let (m, _x) = run::run_to_state(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 1e-3, 2)).unwrap();
     let n = m.n();
     let q: f64 = m.beads.charge.iter().sum();
     assert!((q - n as f64 * m.derived.charge).abs() < 1e-12 * q);
@@ -133,7 +133,7 @@ fn input3_reproduces_jetspin_log() {
     let sc = scene("no-air-jet.toml");
     let dir = std::env::temp_dir().join(format!("jetsde-input3-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 0.05, 317);
+    let mut c = cfg(SchemeName::HeunWeak2, 1e-8, 0.05, 317);
     c.print_every = 0.01;
     run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
     let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
@@ -165,11 +165,11 @@ fn input3_reproduces_jetspin_log() {
 fn meaningless_scene_parts_are_errors() {
     let mut sc = scene("paper-case-2.toml");
     sc.spec.forces.viscoelastic = Some(jetsde::jet::scene::ViscoelasticTable { model: jetsde::jet::scene::StressModel::KelvinVoigt });
-    let e = run::run(&sc, &cfg(JetScheme::Legacy, 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 1e-6, 1), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("kelvin-voigt") && e.contains("[forces.noise]") && e.contains("paper-case-2.toml"), "{e}");
     let mut sc = scene("maxwell-stretch.toml");
     sc.spec.forces.coulomb = Some(Default::default());
-    let e = run::run(&sc, &cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-5, 1e-4, 1), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&sc, &cfg(SchemeName::HeunWeak2, 1e-5, 1e-4, 1), None, &|_| {}).unwrap_err().to_string();
     assert!(e.contains("forces.coulomb") && e.contains("imposed_stretch") && e.contains("maxwell-stretch.toml"), "{e}");
 }
 
@@ -180,7 +180,7 @@ fn meaningless_scene_parts_are_errors() {
 #[test]
 fn ensemble_first_hits_are_thread_independent() {
     let sc = scene("paper-case-1.toml");
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let mut got = Vec::new();
     for threads in [1, 2] {
         let dir = std::env::temp_dir().join(format!("jetsde-ens-{}-{threads}", std::process::id()));
@@ -215,7 +215,7 @@ fn ensemble_first_hits_are_thread_independent() {
 #[test]
 fn first_hit_is_the_leading_beads_contact() {
     let sc = scene("paper-case-2.toml");
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 1, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 2e-7, stop: Stop::FirstHit { max_time: 0.05 }, seed: 1, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let r = run::run(&sc, &c, None, &|_| {}).unwrap();
     let f = r.first_hit.unwrap();
     assert!(f.t_any < f.t_first - 1e-6, "this trajectory's tip is curled: t_any {} should precede t_first {}", f.t_any, f.t_first);
@@ -319,7 +319,7 @@ fn run_writes_series_and_snapshots() {
     let sc = scene("no-air-jet.toml");
     let dir = std::env::temp_dir().join(format!("jetsde-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut c = cfg(JetScheme::Generic(SchemeName::HeunWeak2), 1e-8, 5e-4, 1);
+    let mut c = cfg(SchemeName::HeunWeak2, 1e-8, 5e-4, 1);
     c.print_every = 1e-4;
     let r = run::run(&sc, &c, Some(&dir), &|_| {}).unwrap();
     let series = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
@@ -338,7 +338,7 @@ fn run_writes_series_and_snapshots() {
 // ---------------------------------------------------------------------------------------------
 
 /// Stress and strain rate of the single element at the end of a run of `sc`.
-fn stretch_end(sc: &Scene, scheme: JetScheme, dt: f64, until: f64) -> (f64, f64, f64) {
+fn stretch_end(sc: &Scene, scheme: SchemeName, dt: f64, until: f64) -> (f64, f64, f64) {
     let (m, x) = run::run_to_state(sc, &cfg(scheme, dt, until, 1)).unwrap();
     assert_eq!((m.n(), x.len()), (1, 7));
     (x[6], x[0], x[3])
@@ -364,7 +364,7 @@ fn maxwell_stretch_matches_the_exact_stress() {
     let mut sc = scene("maxwell-stretch.toml");
     let (mu, g, rate, l0) = (2.0, 5000.0, 100.0, 2e-4);
     let tau = mu / g;
-    let heun = JetScheme::Generic(SchemeName::HeunWeak2);
+    let heun = SchemeName::HeunWeak2;
     let c = RunConfig::from_scene(&sc, None, None, None, None).unwrap();
     assert_eq!((c.scheme, c.dt, c.stop), (heun, 1e-5, Stop::Time(2e-3)));
     for sigma0 in [0.0, -150.0] {
@@ -402,19 +402,19 @@ fn every_scheme_integrates_the_stretched_element() {
     let (mu, rate, tau, h) = (2.0, 100.0, 4e-4, 1e-5);
     let exact = mu * rate * (1.0 - (-1.0f64).exp());
     for s in [
-        JetScheme::Legacy,
-        JetScheme::Generic(SchemeName::Em),
-        JetScheme::Generic(SchemeName::Milstein),
-        JetScheme::Generic(SchemeName::Platen15),
-        JetScheme::Generic(SchemeName::Sra1),
-        JetScheme::Generic(SchemeName::Sra3),
-        JetScheme::Generic(SchemeName::HeunWeak2),
+        jetsde::jet::schemes::LEGACY,
+        SchemeName::Em,
+        SchemeName::Milstein,
+        SchemeName::Platen15,
+        SchemeName::Sra1,
+        SchemeName::Sra3,
+        SchemeName::HeunWeak2,
     ] {
         let err = (stretch_end(&sc, s, h, tau).0 - exact).abs();
-        let first = matches!(s, JetScheme::Generic(SchemeName::Em | SchemeName::Milstein));
+        let first = matches!(s, SchemeName::Em | SchemeName::Milstein);
         let bound = if first { 1.1 * (h / tau) / 2.0 * (-1.0f64).exp() * mu * rate } else { heun_bound(tau, h, tau, mu * rate) };
-        eprintln!("{}: error {err:e}, bound {bound:e}", s.name());
-        assert!(err < bound, "{}: error {err:e}, bound {bound:e}", s.name());
+        eprintln!("{}: error {err:e}, bound {bound:e}", s.as_str());
+        assert!(err < bound, "{}: error {err:e}, bound {bound:e}", s.as_str());
     }
 }
 
@@ -431,12 +431,12 @@ fn kelvin_voigt_stretch_is_linear_in_time() {
     sc.material.nozzle_stress = 30.0;
     let (g, mu, rate, h, t) = (5000.0, 2.0, 100.0, 1e-5, 2e-3);
     let want = 30.0 + (g * rate + mu * rate * rate) * t;
-    let (sig, _, _) = stretch_end(&sc, JetScheme::Generic(SchemeName::HeunWeak2), h, t);
+    let (sig, _, _) = stretch_end(&sc, SchemeName::HeunWeak2, h, t);
     assert!((sig - want).abs() < 1e-12 * want, "heun: {sig} vs {want}");
-    let (sig, _, _) = stretch_end(&sc, JetScheme::Legacy, h, t);
+    let (sig, _, _) = stretch_end(&sc, jetsde::jet::schemes::LEGACY, h, t);
     let bound = g * rate * t * (t / h) * (rate * h).powi(3) / 4.0;
     assert!((sig - want).abs() < bound, "legacy: {sig} vs {want}, bound {bound:e}");
-    let r = run::run(&sc, &cfg(JetScheme::Legacy, 1e-5, 1e-4, 1), None, &|_| {}).unwrap();
+    let r = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-5, 1e-4, 1), None, &|_| {}).unwrap();
     assert_eq!(r.drift_evals, 4 * r.steps);
 }
 
@@ -482,14 +482,14 @@ fn kelvin_voigt_jet_runs_with_every_noiseless_scheme() {
     let kv = Some(jetsde::jet::scene::ViscoelasticTable { model: jetsde::jet::scene::StressModel::KelvinVoigt });
     let mut sc = scene("no-air-jet.toml");
     sc.spec.forces.viscoelastic = kv.clone();
-    for s in [JetScheme::Legacy, JetScheme::Generic(SchemeName::Em), JetScheme::Generic(SchemeName::Sra3), JetScheme::Generic(SchemeName::HeunWeak2)] {
+    for s in [jetsde::jet::schemes::LEGACY, SchemeName::Em, SchemeName::Sra3, SchemeName::HeunWeak2] {
         let r = run::run(&sc, &cfg(s, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
-        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.name(), r.last);
+        assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.as_str(), r.last);
     }
     let mut air = scene("paper-case-2.toml");
     air.spec.forces.noise = None;
     air.spec.forces.viscoelastic = kv;
-    let r = run::run(&air, &cfg(JetScheme::Legacy, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
+    let r = run::run(&air, &cfg(jetsde::jet::schemes::LEGACY, 1e-8, 1e-4, 3), None, &|_| {}).unwrap();
     assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{:?}", r.last);
 }
 
@@ -507,7 +507,7 @@ fn noise_variance_does_not_depend_on_the_step() {
     for dt in [1e-7, 1e-8] {
         let (mut s2, mut k) = (0.0, 0usize);
         for i in 0..400 {
-            let mut c = cfg(JetScheme::Legacy, dt, t_end, 11);
+            let mut c = cfg(jetsde::jet::schemes::LEGACY, dt, t_end, 11);
             c.trajectory = i;
             let (m, x) = run::run_to_state(&sc, &c).unwrap();
             assert_eq!(m.n(), 1);

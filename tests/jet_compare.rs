@@ -3,7 +3,6 @@
 //! `cargo run --release --bin experiments -- --full --only jet_compare` (experiments/README.md).
 
 use jetsde::jet::compare::{CompareConfig, compare};
-use jetsde::jet::run::JetScheme;
 use jetsde::jet::scene::Scene;
 
 /// EM's real-axis interval is (−2, 0), so on the relaxation rate 1/τ = 2.5e5 s⁻¹ it is stable
@@ -16,7 +15,7 @@ fn stiff_variant_em_has_its_limit_and_imex_passes_it() {
     let mut sc = Scene::load(format!("{}/experiments/scenes/paper-case-2.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
     sc.material.viscosity = 0.02;
     sc.spec.jet.viscosity_pa_s = 0.02;
-    let p = |s: &str| JetScheme::parse(s).unwrap();
+    let p = |s: &str| jetsde::jet::schemes::parse(s).unwrap();
     let c = CompareConfig {
         schemes: vec![p("em"), p("imex")],
         steps: vec![16, 32],

@@ -13,7 +13,7 @@
 //! and must be equal. The launch speed `vn` is nearly deterministic (sd ≈ 0.02 cm/s) but
 //! depends on Δt, so it gets a relative bound instead (see [`VN_REL`]).
 
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
 /// JETSPIN v1.20, `examples/input-4/log.txt`, the row at t = 0.01 s:
@@ -62,7 +62,7 @@ fn case_ii_at_10_ms_matches_jetspin_v120_log() {
                 let (sc, base) = (&sc, &base);
                 s.spawn(move || {
                     let mut c = RunConfig::from_scene(sc, None, Some(1e-7), None, Some(317)).unwrap();
-                    c.scheme = JetScheme::Legacy;
+                    c.scheme = jetsde::jet::schemes::LEGACY;
                     c.stop = Stop::Time(0.01);
                     c.trajectory = i;
                     // One print interval over the whole run: JETSPIN's `lp` and `vn` are means

@@ -8,7 +8,7 @@
 use jetsde::jet::legacy::LegacyJetspin;
 use jetsde::jet::model::{JetModel, Pending};
 use jetsde::jet::params::CoulombLaw;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::{Scene, StressModel};
 use jetsde::scheme::Scheme;
 use jetsde::sde::{Diffusion, Sde};
@@ -106,7 +106,7 @@ fn shared_supporting_values_equal_the_plain_form() {
 #[test]
 fn shared_form_on_a_case2_run_state() {
     let sc = case2();
-    let cfg = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(2e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let cfg = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-7, stop: Stop::Time(2e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let (m, x) = run::run_to_state(&sc, &cfg).unwrap();
     assert!(m.n() > 5, "beads were inserted: {}", m.n());
     compare(&m, &x, 20, "case II at 2 ms");

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use jetsde::jet::legacy::LegacyJetspin;
 use jetsde::jet::model::JetModel;
-use jetsde::jet::run::{self, JetPath, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, JetPath, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::Scheme;
 use jetsde::sde::{Diffusion, Sde};
@@ -116,7 +116,7 @@ fn first_hit(text: &str, dt: f64, trajectory: u64) -> run::FirstHit {
     // One exact Brownian tree (cell 1e-8 s) for every Δt, so runs at h and 2h of a trajectory
     // see the same path and their difference is the step's error, not another path's.
     let c = RunConfig {
-        scheme: JetScheme::Legacy,
+        scheme: jetsde::jet::schemes::LEGACY,
         dt,
         stop: Stop::FirstHit { max_time: 1.0 },
         seed: 5,
@@ -170,7 +170,7 @@ fn bad_tables_are_refused_by_key() {
 fn other_schemes_refuse_multiple_step() {
     let sc = parse(&scene_with("multiple_step = { every = 10, primary_cutoff_m = 0.01 }", Some(0.02))).unwrap();
     for s in ["sra3", "em", "imex"] {
-        let c = RunConfig { scheme: JetScheme::parse(s).unwrap(), dt: 1e-7, stop: Stop::Time(1e-6), ..RunConfig::default() };
+        let c = RunConfig { scheme: jetsde::jet::schemes::parse(s).unwrap(), dt: 1e-7, stop: Stop::Time(1e-6), ..RunConfig::default() };
         let e = run::run(&sc, &c, None, &|_| {}).err().unwrap_or_else(|| panic!("{s} ran with multiple_step")).to_string();
         assert!(e.contains("forces.coulomb.multiple_step") && e.contains("legacy-jetspin"), "{s}: `{e}`");
     }

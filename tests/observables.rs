@@ -4,7 +4,7 @@
 use jetsde::jet::ensemble;
 use jetsde::jet::model::JetModel;
 use jetsde::jet::observables::{DensityTable, DepositionTable, FibreRadiusTable, Observations, OutputsTable, ProfilesTable, StationaryTable};
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
 fn scene(name: &str) -> Scene {
@@ -127,7 +127,7 @@ fn ensemble_late_observables_equal_merged_single_runs() {
     sc.spec.outputs = Some(o);
     // 2e-7 s is far inside the explicit stability limit (~2e-5 s, methods.md §0.3) and ends
     // the runs in seconds; the physics of the window does not matter here, only the plumbing.
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::Time(0.0112), seed: 5, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 2e-7, stop: Stop::Time(0.0112), seed: 5, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let out = std::env::temp_dir().join(format!("jetsde-obs-ens-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     let ens = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| ensemble::ensemble(&sc, &c, 2, &out, &|| {})).unwrap();
@@ -171,7 +171,7 @@ fn ensemble_late_observables_equal_merged_single_runs() {
 fn window_that_never_opens_reports_zero_samples() {
     let mut sc = scene("paper-case-2.toml");
     sc.spec.outputs = Some(all_outputs());
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 2e-7, stop: Stop::Time(1e-3), seed: 5, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 2e-7, stop: Stop::Time(1e-3), seed: 5, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let r = run::run(&sc, &c, None, &|_| {}).unwrap();
     assert_eq!(r.late_samples, Some(0));
     let rows = r.late.unwrap().stationary_rows();

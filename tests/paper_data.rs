@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use jetsde::jet::paper::{TABLE2, TABLE3};
 use jetsde::jet::ensemble::{self, EnsembleOutputs};
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
 fn paper_tex() -> PathBuf {
@@ -75,7 +75,7 @@ fn column(text: &str, name: &str) -> Vec<f64> {
 #[test]
 fn ensemble_mean_series_averages_the_trajectories() {
     let sc = Scene::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml")).unwrap();
-    let cfg = RunConfig { scheme: JetScheme::Legacy, dt: 1e-6, stop: Stop::Time(1.5e-3), seed: 11, print_every: 1e-4, ..Default::default() };
+    let cfg = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-6, stop: Stop::Time(1.5e-3), seed: 11, print_every: 1e-4, ..Default::default() };
     let out = std::env::temp_dir().join(format!("jetsde-series-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();

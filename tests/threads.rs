@@ -41,10 +41,10 @@ fn strong_and_weak_studies_do_not_depend_on_thread_count() {
 /// (n = 105 at the end).
 #[test]
 fn one_jet_trajectory_does_not_depend_on_thread_count() {
-    use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+    use jetsde::jet::run::{self, RunConfig, Stop};
     use jetsde::jet::scene::Scene;
     let sc = Scene::load(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/scenes/paper-case-2.toml")).unwrap();
-    let c = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(7.5e-3), seed: 5, trajectory: 0, ..Default::default() };
+    let c = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-7, stop: Stop::Time(7.5e-3), seed: 5, trajectory: 0, ..Default::default() };
     let (m1, x1) = pool(1).install(|| run::run_to_state(&sc, &c)).unwrap();
     assert!(m1.n() >= 103, "n = {}: the two-block Coulomb sum needs ≥ 100 points", m1.n());
     let (m2, x2) = pool(2).install(|| run::run_to_state(&sc, &c)).unwrap();

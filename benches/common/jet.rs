@@ -5,7 +5,7 @@ use jetsde::brownian::rng::KeyedRng;
 use jetsde::jet::imex::{ImexSolver, ImexTheta};
 use jetsde::jet::legacy::LegacyJetspin;
 use jetsde::jet::model::JetModel;
-use jetsde::jet::run::{self, JetScheme, RunConfig, Stop};
+use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::scheme::{self, Scheme, SchemeName};
 use rand_core::Rng;
@@ -40,7 +40,7 @@ pub fn schemes(m: &JetModel) -> Vec<(String, Box<dyn Scheme<JetModel>>)> {
 /// and a 400-bead case II chain; each with its time.
 pub fn states() -> Vec<(JetModel, Vec<f64>, f64)> {
     let sc = scene();
-    let cfg = RunConfig { scheme: JetScheme::Legacy, dt: 1e-7, stop: Stop::Time(12e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
+    let cfg = RunConfig { scheme: jetsde::jet::schemes::LEGACY, dt: 1e-7, stop: Stop::Time(12e-3), seed: 317, trajectory: 0, print_every: 1e-3, ..Default::default() };
     let (m150, x150) = run::run_to_state(&sc, &cfg).expect("case II runs");
     let (m400, x400) = JetModel::with_beads(&sc, 317, 0, 400).expect("400-bead chain");
     vec![(m150, x150, 12e-3), (m400, x400, 0.0)]

@@ -549,7 +549,7 @@ impl JetStepArgs {
             a.h_max = self.h_max;
             a.max_steps = self.max_steps;
             a.validate()?;
-            a.resolve(&cfg.scheme)?;
+            a.resolve(cfg.scheme)?;
             cfg.adaptive = Some(a);
         }
         Ok(())
@@ -561,7 +561,7 @@ impl JetStepArgs {
 // ---------------------------------------------------------------------------------------------
 
 use crate::jet::dt::{self as jdt, JetDtConfig, JetDtResult, JetPoint, JetRuns, JetWp, JetWpConfig, Stepping};
-use crate::jet::run::{JetAdaptive, JetScheme};
+use crate::jet::run::JetAdaptive;
 
 /// Extra columns of the jet's `dt.csv`, after [`DT_HEADER`] (one row per observable).
 pub const JET_DT_EXTRA: &[&str] = &[
@@ -591,7 +591,7 @@ fn jet_runs(
     targets: Vec<(jdt::JetObservable, f64)>,
     paths: usize,
     seed: u64,
-    reference: JetScheme,
+    reference: SchemeName,
     reference_dt: f64,
     check_paths: usize,
     cell: f64,
@@ -619,9 +619,9 @@ fn step_value(p: &JetPoint) -> f64 {
 fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
     let start = Instant::now();
     let targets = jdt::parse_targets(a.observable.as_deref(), &a.tol)?;
-    let scheme = JetScheme::parse(&a.scheme)?;
-    let adaptive_scheme = JetScheme::parse(a.adaptive_scheme.as_deref().unwrap_or(&a.scheme))?;
-    let reference = JetScheme::parse(a.reference.as_deref().unwrap_or(&a.scheme))?;
+    let scheme = crate::jet::schemes::parse(&a.scheme)?;
+    let adaptive_scheme = crate::jet::schemes::parse(a.adaptive_scheme.as_deref().unwrap_or(&a.scheme))?;
+    let reference = crate::jet::schemes::parse(a.reference.as_deref().unwrap_or(&a.scheme))?;
     if let Some(d) = a.dts.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
         return Err(Error::invalid("--dts", d, "steps must be positive times in seconds"));
     }
@@ -928,7 +928,7 @@ pub(super) fn scene_work_precision(
     out: &Path,
 ) -> Result<()> {
     let start = Instant::now();
-    let schemes: Vec<JetScheme> = schemes.iter().filter(|s| !s.trim().is_empty()).map(|s| JetScheme::parse(s)).collect::<Result<_>>()?;
+    let schemes: Vec<SchemeName> = schemes.iter().filter(|s| !s.trim().is_empty()).map(|s| crate::jet::schemes::parse(s)).collect::<Result<_>>()?;
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));
     }
@@ -939,7 +939,7 @@ pub(super) fn scene_work_precision(
     }
     let finest = dts.iter().copied().fold(f64::INFINITY, f64::min);
     let reference_dt = reference_dt.unwrap_or(finest / 4.0);
-    let reference = JetScheme::parse(reference.unwrap_or(&schemes[0].to_string()))?;
+    let reference = crate::jet::schemes::parse(reference.unwrap_or(&schemes[0].to_string()))?;
     let cell = match tree_cell {
         Some(c) => c,
         None => jdt::default_cell(&dts.iter().copied().chain([reference_dt, 0.5 * reference_dt]).collect::<Vec<_>>())?,

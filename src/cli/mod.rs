@@ -644,10 +644,10 @@ fn list() {
         row(s.to_string(), s.meta());
     }
     println!();
-    // The jet's own schemes (`jetsde run/ensemble/dt --scheme`; they need the jet model).
+    // The jet's own rows of the registry (`jetsde run/ensemble/dt --scheme`; they need the jet model).
     println!("Jet-only schemes (jetsde run, ensemble, dt --scene: --scheme; imex takes :θ in [0.5, 1]):");
-    for m in [&crate::jet::legacy::META, &crate::jet::imex::META, &crate::jet::imex::META_FAER] {
-        row(m.name.to_string(), m);
+    for r in crate::jet::schemes::ROWS {
+        row(r.meta.name.to_string(), r.meta);
     }
     println!();
     println!("Strong order on linear drift with additive noise: 2 for platen15, sra1, sra3 (see the scheme docs).");

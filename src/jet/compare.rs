@@ -20,9 +20,10 @@
 
 use rayon::prelude::*;
 
-use super::diagnose::{BeadModes, Guard, GuardConfig, StepClass, stable_step};
+use super::diagnose::{BeadModes, Guard, GuardConfig, stable_step};
 use super::model::JetModel;
-use super::run::{JetScheme, RunConfig, run_to_state, snapshot};
+use super::run::{RunConfig, run_to_state, snapshot};
+use crate::scheme::SchemeName;
 use super::scene::Scene;
 use crate::brownian::{BrownianTree, TreeSpec, rng::trajectory_key};
 use crate::control::ConstantStep;
@@ -35,7 +36,7 @@ use crate::solve::{SolveOptions, Workspace, solve};
 #[derive(Debug, Clone)]
 pub struct CompareConfig {
     /// Schemes compared.
-    pub schemes: Vec<JetScheme>,
+    pub schemes: Vec<SchemeName>,
     /// Step counts over the window (`h = W/n`).
     pub steps: Vec<u64>,
     /// Window length `W` (s).
@@ -43,9 +44,9 @@ pub struct CompareConfig {
     /// Start time `t₀` of the window (s).
     pub t0: f64,
     /// Scheme and step of the run from the scene's start to `t₀`.
-    pub prerun: (JetScheme, f64),
+    pub prerun: (SchemeName, f64),
     /// Reference scheme.
-    pub reference: JetScheme,
+    pub reference: SchemeName,
     /// `h_ref = W/(n_max · reference_factor)`.
     pub reference_factor: u64,
     /// Paths on which the reference is checked against `h_ref/2`.
@@ -147,8 +148,8 @@ impl Observer<JetModel> for Guarded {
 
 /// One run over the window on path `path` (fixed steps `w/n` through [`solve`], the bead
 /// set fixed): the final state, or `None` if the guard stopped it or the state diverged.
-fn window_run(model: &JetModel, s: &JetScheme, x0: &[f64], t0: f64, w: f64, n: u64, path: &mut BrownianTree, v_cap: f64) -> Result<Option<Vec<f64>>> {
-    let mut sch = s.build(model)?;
+fn window_run(model: &JetModel, s: SchemeName, x0: &[f64], t0: f64, w: f64, n: u64, path: &mut BrownianTree, v_cap: f64) -> Result<Option<Vec<f64>>> {
+    let mut sch = crate::scheme::build(model, s, &model.name)?;
     let mut x = x0.to_vec();
     let h = w / n as f64;
     let mut obs = Guarded { guard: Guard::new(s, h, GuardConfig { v_cap, window: w, ..GuardConfig::default() }), tripped: false };
@@ -198,11 +199,11 @@ pub fn compare(scene: &Scene, c: &CompareConfig, progress: &(dyn Fn() + Sync)) -
         .map(|p| -> Result<PathOut> {
             let model = replicate(scene, &m0, c.seed)?;
             let mut tree = BrownianTree::new(spec, trajectory_key(c.seed, p as u64), &keys)?;
-            let xr = window_run(&model, &c.reference, &x0, t0, c.window, n_ref, &mut tree, c.v_cap)?
+            let xr = window_run(&model, c.reference, &x0, t0, c.window, n_ref, &mut tree, c.v_cap)?
                 .ok_or_else(|| Error::invalid("reference", c.reference.to_string(), format!("was stopped by the stability guard at h = {:e} s on path {p}; use a smaller reference step", c.window / n_ref as f64)))?;
             let lr = lambda(&model, &xr);
             let check = if p < c.reference_check_paths {
-                let xh = window_run(&model, &c.reference, &x0, t0, c.window, 2 * n_ref, &mut tree, c.v_cap)?;
+                let xh = window_run(&model, c.reference, &x0, t0, c.window, 2 * n_ref, &mut tree, c.v_cap)?;
                 xh.map(|xh| rms_position(&model, &xh, &xr))
             } else {
                 None
@@ -211,7 +212,7 @@ pub fn compare(scene: &Scene, c: &CompareConfig, progress: &(dyn Fn() + Sync)) -
             for s in &c.schemes {
                 for &n in &c.steps {
                     let start = std::time::Instant::now();
-                    let xh = window_run(&model, s, &x0, t0, c.window, n, &mut tree, c.v_cap)?;
+                    let xh = window_run(&model, *s, &x0, t0, c.window, n, &mut tree, c.v_cap)?;
                     let secs = start.elapsed().as_secs_f64();
                     out.push(xh.map(|xh| (rms_position(&model, &xh, &xr), lambda(&model, &xh) - lr, secs)));
                 }
@@ -238,7 +239,7 @@ pub fn compare(scene: &Scene, c: &CompareConfig, progress: &(dyn Fn() + Sync)) -
             let span = h * k as f64;
             let spec = TreeSpec::for_step_counts(t0, t0 + span, &[k], 0)?;
             let mut tree = BrownianTree::new(spec, trajectory_key(c.seed, 0), &keys)?;
-            Ok(window_run(&model, &c.schemes[i], &x0, t0, span, k, &mut tree, c.v_cap)?.is_some())
+            Ok(window_run(&model, c.schemes[i], &x0, t0, span, k, &mut tree, c.v_cap)?.is_some())
         })
         .collect();
     let mut long_ok = Vec::with_capacity(long.len());
@@ -247,8 +248,8 @@ pub fn compare(scene: &Scene, c: &CompareConfig, progress: &(dyn Fn() + Sync)) -
     }
     let mut points = Vec::new();
     for (si, s) in c.schemes.iter().enumerate() {
-        let h_estimate = StepClass::of(s).map_or(f64::NAN, |cl| stable_step(&modes, cl, c.window, c.window).0);
-        let evals_per_step = s.build(&m0)?.drift_evals_per_step() as u64;
+        let h_estimate = stable_step(&modes, s.step_class(), c.window, c.window).0;
+        let evals_per_step = crate::scheme::build(&m0, *s, &m0.name)?.drift_evals_per_step() as u64;
         for (ni, &n) in c.steps.iter().enumerate() {
             let k = si * c.steps.len() + ni;
             let got: Vec<(f64, f64, f64)> = paths.iter().filter_map(|p| p.3[k]).collect();

@@ -44,7 +44,6 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::model::{JetModel, TermMask};
 use super::params::{COULOMB_K, DragLaw};
-use super::run::JetScheme;
 use super::scene::StressModel;
 use crate::error::{Error, Result};
 use crate::scheme::SchemeName;
@@ -68,35 +67,9 @@ impl Default for GuardConfig {
     }
 }
 
-/// How a scheme's deterministic step acts on the linearised modes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum StepClass {
-    /// Explicit Runge–Kutta with stability polynomial `Σ_{j≤p} z^j/j!`.
-    RungeKutta(u32),
-    /// JETSPIN's legacy step (methods.md §1.4.5).
-    Legacy,
-    /// IMEX-θ (methods.md §1.8).
-    Imex(f64),
-    /// BAOAB-J (methods.md §1.11).
-    Baoab,
-}
-
-impl StepClass {
-    /// The class of a jet scheme; `None` for schemes the jet refuses.
-    pub fn of(s: &JetScheme) -> Option<Self> {
-        Some(match s {
-            JetScheme::Legacy => StepClass::Legacy,
-            JetScheme::Imex { theta, .. } => StepClass::Imex(theta.value()),
-            JetScheme::Generic(n) => match n {
-                SchemeName::Em | SchemeName::Milstein => StepClass::RungeKutta(1),
-                SchemeName::HeunWeak2 | SchemeName::Platen15 | SchemeName::Sra1 => StepClass::RungeKutta(2),
-                SchemeName::Sra3 => StepClass::RungeKutta(3),
-                SchemeName::BaoabJ => StepClass::Baoab,
-                _ => return None,
-            },
-        })
-    }
-}
+/// How a scheme's deterministic step acts on the linearised modes: the class each scheme
+/// declares in its own file ([`crate::scheme::Stability::class`]).
+pub use crate::scheme::StepClass;
 
 /// The linear rates of one bead (1/s or 1/s²), see the module docs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -231,6 +204,13 @@ impl Modal {
                 let xi1 = x[0] + 0.5 * h * (x[1] + v1);
                 let f1 = self.jx(Vector3::new(xi1, v1, x[2] + h * f0[2]));
                 Vector3::new(xi1, v1, x[2] + 0.5 * h * (f0[2] + f1[2]))
+            }
+            StepClass::DriftImplicit(theta) => {
+                // (I − θhJ) y = (I + (1−θ)hJ) x.
+                let j = Matrix3::from_columns(&[self.jx(Vector3::x()), self.jx(Vector3::y()), self.jx(Vector3::z())]);
+                let lhs = Matrix3::identity() - j * (theta * h);
+                let rhs = (Matrix3::identity() + j * ((1.0 - theta) * h)) * x;
+                lhs.lu().solve(&rhs).unwrap_or(Vector3::repeat(f64::INFINITY))
             }
             StepClass::Imex(theta) => {
                 // (I − θhJ_I) y = (I + (1−θ)hJ_I) x + h J_E x.
@@ -381,8 +361,8 @@ fn single(i: usize) -> TermMask {
 
 impl Guard {
     /// A guard for a run of `scheme` at step `dt`.
-    pub fn new(scheme: &JetScheme, dt: f64, cfg: GuardConfig) -> Self {
-        Guard { cfg, class: StepClass::of(scheme), dt, steps: 0, snap: Vec::new(), snap_t: f64::NAN, snap_n: None, max_veq: 0.0, diagnosis: None }
+    pub fn new(scheme: SchemeName, dt: f64, cfg: GuardConfig) -> Self {
+        Guard { cfg, class: Some(scheme.step_class()), dt, steps: 0, snap: Vec::new(), snap_t: f64::NAN, snap_n: None, max_veq: 0.0, diagnosis: None }
     }
 
     /// The largest speed equivalent `v_eq` seen over the run (m/s).
@@ -519,7 +499,7 @@ pub struct Outcome {
 /// Run `scheme` on `scene` (noise, events and everything else as the scene says) at `dt` to
 /// `until` under a [`Guard`] with speed cap `v_cap`; a panic is caught and reported as the
 /// status `panic`, so one bad case cannot hide the others.
-pub fn guarded(scene: &super::scene::Scene, scheme: &JetScheme, dt: f64, until: f64, v_cap: f64) -> Outcome {
+pub fn guarded(scene: &super::scene::Scene, scheme: SchemeName, dt: f64, until: f64, v_cap: f64) -> Outcome {
     use super::run::{RunConfig, run_guarded};
     let start = std::time::Instant::now();
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

@@ -59,25 +59,26 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use super::run::{self, JetAdaptive, JetPath, JetScheme, RunConfig, Stop};
+use super::run::{self, JetAdaptive, JetPath, RunConfig, Stop};
+use crate::scheme::SchemeName;
 use super::scene::Scene;
 use crate::error::{Error, Result};
 use crate::report::{self, CsvOut, num};
 use crate::study::Progress;
 
-/// Serialise a scheme by its full spelling ([`JetScheme`]'s `Display`).
-fn ser_scheme<S: serde::Serializer>(s: &JetScheme, ser: S) -> std::result::Result<S::Ok, S::Error> {
+/// Serialise a scheme by its full spelling ([`SchemeName`]'s `Display`).
+fn ser_scheme<S: serde::Serializer>(s: &SchemeName, ser: S) -> std::result::Result<S::Ok, S::Error> {
     ser.collect_str(s)
 }
 
-fn ser_scheme_opt<S: serde::Serializer>(s: &Option<JetScheme>, ser: S) -> std::result::Result<S::Ok, S::Error> {
+fn ser_scheme_opt<S: serde::Serializer>(s: &Option<SchemeName>, ser: S) -> std::result::Result<S::Ok, S::Error> {
     match s {
         Some(s) => ser.collect_str(s),
         None => ser.serialize_none(),
     }
 }
 
-fn ser_schemes<S: serde::Serializer>(s: &[JetScheme], ser: S) -> std::result::Result<S::Ok, S::Error> {
+fn ser_schemes<S: serde::Serializer>(s: &[SchemeName], ser: S) -> std::result::Result<S::Ok, S::Error> {
     ser.collect_seq(s.iter().map(|s| s.to_string()))
 }
 
@@ -268,7 +269,7 @@ pub struct JetRuns {
     pub seed: u64,
     /// Reference scheme.
     #[serde(serialize_with = "ser_scheme")]
-    pub reference: JetScheme,
+    pub reference: SchemeName,
     /// Reference step (s).
     pub reference_dt: f64,
     /// Paths on which the reference is run at `reference_dt/2` too.
@@ -335,7 +336,7 @@ fn thread_cpu() -> f64 {
 /// One job: a (scheme, stepping) on trajectory `path` of `seed`.
 #[derive(Debug, Clone, Copy)]
 struct Job {
-    scheme: JetScheme,
+    scheme: SchemeName,
     stepping: Stepping,
     seed: u64,
     path: u64,
@@ -462,7 +463,7 @@ fn median_iqr(v: &[f64]) -> (f64, f64) {
 }
 
 /// The point of `samples` (one per path) against the references `refs`.
-fn point(runs: &JetRuns, scheme: &JetScheme, stepping: Stepping, stage: u32, samples: &[Option<Sample>], refs: &[Option<Sample>]) -> JetPoint {
+fn point(runs: &JetRuns, scheme: &SchemeName, stepping: Stepping, stage: u32, samples: &[Option<Sample>], refs: &[Option<Sample>]) -> JetPoint {
     let m = samples.len();
     let ok: Vec<(&Sample, &Sample)> = samples.iter().zip(refs).filter_map(|(s, r)| Some((s.as_ref()?, r.as_ref()?))).collect();
     let failed = m - ok.len();
@@ -573,12 +574,12 @@ pub struct JetDtConfig {
     pub runs: JetRuns,
     /// Fixed-step scheme.
     #[serde(serialize_with = "ser_scheme")]
-    pub scheme: JetScheme,
+    pub scheme: SchemeName,
     /// Ladder of fixed steps (s), any order.
     pub dts: Vec<f64>,
     /// Scheme of the adaptive search (`None`: no search).
     #[serde(serialize_with = "ser_scheme_opt")]
-    pub adaptive_scheme: Option<JetScheme>,
+    pub adaptive_scheme: Option<SchemeName>,
     /// First tolerance probed.
     pub tol_start: f64,
     /// Bisections of `log tol` after the bracket.
@@ -632,7 +633,7 @@ pub fn select(scene: &Scene, cfg: &JetDtConfig, out: &Path, progress: &Progress)
     let dts = check_dts(&cfg.dts)?;
     if let Some(s) = &cfg.adaptive_scheme {
         JetAdaptive { tol: cfg.tol_start, ..cfg.runs.adaptive }.validate()?;
-        cfg.runs.adaptive.resolve(s)?;
+        cfg.runs.adaptive.resolve(*s)?;
     }
     if !(cfg.tol_start > 0.0 && cfg.tol_start.is_finite()) {
         return Err(Error::invalid("--tol-start", cfg.tol_start, "must be a positive finite adaptive tolerance, e.g. 1e-3"));
@@ -794,7 +795,7 @@ pub struct JetWpConfig {
     pub runs: JetRuns,
     /// Schemes, each at every fixed step and (if `tols` is not empty) adaptively.
     #[serde(serialize_with = "ser_schemes")]
-    pub schemes: Vec<JetScheme>,
+    pub schemes: Vec<SchemeName>,
     /// Fixed steps (s).
     pub dts: Vec<f64>,
     /// Adaptive tolerances.
@@ -833,7 +834,7 @@ pub fn work_precision(scene: &Scene, cfg: &JetWpConfig, out: &Path, progress: &P
     }
     if !cfg.tols.is_empty() {
         for s in &cfg.schemes {
-            runs.adaptive.resolve(s)?;
+            runs.adaptive.resolve(*s)?;
         }
     }
     let runner = Runner::new(scene, runs, &out.join("work_precision_paths.csv"))?;

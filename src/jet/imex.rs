@@ -79,7 +79,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::model::JetModel;
 use super::scene::StressModel;
 use crate::error::{Error, Result};
-use crate::scheme::{Scheme, SchemeMeta};
+use crate::scheme::{ParamSpec, Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{Diffusion, NoiseKind, Sde};
 
 type V3 = Vector3<f64>;
@@ -102,7 +102,21 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "methods.md §1.8",
+    param: Some(THETA),
+    // It runs on the jet's state layout only: no scalar closed forms (on a stiff OU mode of
+    // the (v, σ) block, V_h/V = 1/(1 + (1−2θ)x/2); tests/imex.rs).
+    stability: Stability { class: StepClass::Imex, factor: None, ms_second_moment: None, ou_ratio: None },
 };
+
+/// θ of IMEX-θ: in [½, 1], 1 by default (L-stable).
+pub const THETA: ParamSpec = ParamSpec {
+    symbol: "θ",
+    default: 1.0,
+    min: 0.5,
+    max: 1.0,
+    why: "IMEX-θ is A-stable on the stiff block only for θ ≥ ½ (methods.md §1.8)",
+};
+
 
 /// Metadata of `imex-faer` (faer sparse Cholesky; the same step).
 pub static META_FAER: SchemeMeta = SchemeMeta {

@@ -51,7 +51,7 @@
 use super::model::JetModel;
 use super::mts::{MtsState, MtsStats, Stage};
 use super::scene::StressModel;
-use crate::scheme::{Scheme, SchemeMeta};
+use crate::scheme::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{NoiseKind, Sde};
 
 /// Metadata.
@@ -71,6 +71,9 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "JETSPIN v1.20 integrator_mod.f90 (platen)",
+    param: None,
+    // It runs on the jet's state layout only: no scalar closed forms.
+    stability: Stability { class: |_| StepClass::Legacy, factor: None, ms_second_moment: None, ou_ratio: None },
 };
 
 /// Cache of the legacy step for a jet of `N` beads.

@@ -3,7 +3,7 @@
 //!
 //! Parameters and conventions ([`params`]), scene files ([`scene`]), the drift and its
 //! terms ([`model`], [`coulomb`]), JETSPIN's scheme ([`legacy`]) and the implicit one
-//! ([`imex`]), runs and ensembles ([`run`]) through the one time loop
+//! ([`imex`]) as the registry's rows ([`schemes`]), runs and ensembles ([`run`]) through the one time loop
 //! ([`crate::solve::solve_events`]) with the jet's events ([`events`]) and observers
 //! ([`record`]), the `[outputs]` table ([`outputs`]), observables ([`observables`],
 //! [`export`]), the stability guard ([`diagnose`]), the scheme comparison
@@ -30,3 +30,4 @@ pub mod params;
 pub mod record;
 pub mod run;
 pub mod scene;
+pub mod schemes;

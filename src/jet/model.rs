@@ -1006,6 +1006,25 @@ impl Sde for JetModel {
         // refused when it is built (Error::Incompatible).
         if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) { None } else { Some(self) }
     }
+
+    fn refuses(&self, scheme: &crate::sde::SchemeFacts<'_>) -> Option<String> {
+        if self.multiple_step.is_some() && scheme.name != super::legacy::META.name {
+            return Some(
+                "Coulomb multiple time stepping (the scene's [forces.coulomb.multiple_step]) is only in legacy-jetspin, \
+                 which evaluates the drift in time order (t_n, then t_n + h); remove the table or use --scheme legacy-jetspin"
+                    .into(),
+            );
+        }
+        // The drift-implicit schemes would take the jet's Jacobian by finite differences: 7N
+        // drift evaluations of O(N²) each and a dense 7N × 7N LU per Newton iteration (~0.3 s
+        // a step at N = 150). The jet's implicit scheme is the IMEX-θ split of the stress
+        // block (methods.md §1.8).
+        scheme.drift_implicit.then(|| {
+            "drift-implicit schemes are not offered on the jet (a dense finite-difference Jacobian of the whole jet per \
+             Newton iteration); use imex (the jet's IMEX-θ), an explicit scheme, baoab-j, or legacy-jetspin"
+                .into()
+        })
+    }
 }
 
 /// The Maxwell stress after a time `s` under a strain increment `Δε` at constant strain rate

@@ -1,4 +1,4 @@
-//! Running a jet: the run options ([`RunConfig`], [`JetScheme`], [`JetPath`],
+//! Running a jet: the run options ([`RunConfig`], [`JetPath`],
 //! [`JetAdaptive`]), one trajectory ([`run`]) and ensembles ([`super::ensemble`]).
 //!
 //! A run is the one time loop, [`crate::solve::solve_events`], on the jet model with the
@@ -15,8 +15,6 @@
 use std::path::Path;
 
 use super::events::JetEvents;
-use super::imex::{ImexSolver, ImexTheta};
-use super::legacy::LegacyJetspin;
 use super::model::JetModel;
 use super::observables::{Observations, Stationary};
 use super::record::{JetRecorder, RecorderFiles, Sampling};
@@ -25,116 +23,17 @@ use crate::brownian::{BridgedTree, BrownianPath, GridPath, Prefetch, TreeSpec, r
 use crate::control::{ConstantStep, ErrorBlock, ErrorNorm, HMax, PiConfig, PiController};
 use crate::error::{Error, Result};
 
-use crate::scheme::{self, Scheme, SchemeName, Theta};
+use crate::scheme::{self, Scheme, SchemeName};
 use crate::sde::{Diffusion, Sde};
 use crate::solve::{Resizable, SolveOptions, Workspace, solve_events};
 
-/// A scheme for the jet: any generic explicit scheme, JETSPIN's own, or the jet's IMEX-θ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JetScheme {
-    /// A registered scheme (`em`, `milstein`, `platen15` (grouped), `sra1`, `sra3`, `heun-weak2`).
-    Generic(SchemeName),
-    /// `legacy-jetspin`.
-    Legacy,
-    /// `imex[:θ]` (block Cholesky) or `imex-faer[:θ]` (faer sparse Cholesky): IMEX-θ with the
-    /// viscoelastic (v, σ) block implicit, θ ∈ [½, 1], default 1 ([`super::imex`]).
-    Imex {
-        /// θ.
-        theta: Theta,
-        /// Linear solver.
-        solver: ImexSolver,
-    },
-}
-
-impl JetScheme {
-    /// Parse a name; `heun` is accepted for `heun-weak2` (identical without noise).
-    pub fn parse(s: &str) -> Result<Self> {
-        match s.trim() {
-            "legacy-jetspin" => Ok(JetScheme::Legacy),
-            "heun" => Ok(JetScheme::Generic(SchemeName::HeunWeak2)),
-            imex if imex.split(':').next().is_some_and(|b| matches!(b.trim(), "imex" | "imex-faer")) => {
-                let (base, param) = imex.split_once(':').map_or((imex, None), |(b, p)| (b.trim(), Some(p.trim())));
-                let solver = if base == "imex" { ImexSolver::BlockThomas } else { ImexSolver::Faer };
-                let theta = match param {
-                    None => Theta::ONE,
-                    Some(p) => {
-                        let v: f64 = p.parse().map_err(|_| Error::invalid(format!("θ of scheme `{base}`"), p, "must be a number in [0.5, 1], e.g. imex:0.5"))?;
-                        if !(0.5..=1.0).contains(&v) {
-                            return Err(Error::invalid(format!("θ of scheme `{base}`"), p, "must be in [0.5, 1]: IMEX-θ is A-stable on the stiff block only for θ ≥ ½ (methods.md §1.8)"));
-                        }
-                        Theta::new(v)?
-                    }
-                };
-                Ok(JetScheme::Imex { theta, solver })
-            }
-            other => {
-                let name = SchemeName::parse(other).map_err(|e| match e {
-                    Error::Unknown { what, name, valid } => Error::Unknown { what, name, valid: format!("{valid}, heun, legacy-jetspin, imex[:θ], imex-faer[:θ] (θ in [0.5, 1], default 1)") },
-                    e => e,
-                })?;
-                // The drift-implicit schemes would take the jet's Jacobian by finite
-                // differences: 7N drift evaluations of O(N²) each and a dense 7N × 7N LU per
-                // Newton iteration (~0.3 s a step at N = 150). The jet's implicit scheme is
-                // the IMEX-θ split of the stress block (methods.md §1.8): `imex`.
-                if matches!(name, SchemeName::ThetaEm(_) | SchemeName::ThetaMilstein(_) | SchemeName::Ssbe | SchemeName::Trapezoidal15) {
-                    return Err(Error::invalid(
-                        "--scheme",
-                        other,
-                        "drift-implicit schemes are not offered on the jet (a dense finite-difference Jacobian of the whole jet per Newton iteration); use imex (the jet's IMEX-θ), an explicit scheme, baoab-j, or legacy-jetspin",
-                    ));
-                }
-                Ok(JetScheme::Generic(name))
-            }
-        }
-    }
-
-    /// Name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            JetScheme::Generic(s) => s.as_str(),
-            JetScheme::Legacy => "legacy-jetspin",
-            JetScheme::Imex { solver: ImexSolver::BlockThomas, .. } => "imex",
-            JetScheme::Imex { solver: ImexSolver::Faer, .. } => "imex-faer",
-        }
-    }
-
-    /// The scheme for `model`'s current bead set.
-    pub fn build(&self, model: &JetModel) -> Result<Box<dyn Scheme<JetModel>>> {
-        if model.multiple_step.is_some() && *self != JetScheme::Legacy {
-            return Err(Error::invalid(
-                "forces.coulomb.multiple_step",
-                format!("with --scheme {self}"),
-                "Coulomb multiple time stepping is only in legacy-jetspin, which evaluates the drift in time order (t_n, then t_n + h); remove the table or use --scheme legacy-jetspin",
-            ));
-        }
-        match self {
-            JetScheme::Generic(s) => scheme::build(model, *s, &model.name),
-            JetScheme::Legacy => Ok(Box::new(LegacyJetspin::new(model))),
-            JetScheme::Imex { theta, solver } => Ok(Box::new(ImexTheta::new(model, theta.value(), *solver)?)),
-        }
-    }
-
-    /// The scheme with the error estimate `est` (the scheme itself for `Embedded`, wrapped in
-    /// step doubling for `Doubling`).
-    fn build_estimating(&self, model: &JetModel, est: crate::study::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
-        let inner = self.build(model)?;
-        Ok(match est {
-            crate::study::Estimator::Doubling => Box::new(scheme::doubling::StepDoubling::new(model, inner)),
-            _ => inner,
-        })
-    }
-}
-
-/// The full spelling, which [`JetScheme::parse`] reads back: [`JetScheme::name`] plus θ where
-/// it is not the default (`imex:0.5`).
-impl std::fmt::Display for JetScheme {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            JetScheme::Generic(s) => write!(f, "{s}"),
-            JetScheme::Imex { theta, .. } if *theta != Theta::ONE => write!(f, "{}:{}", self.name(), theta.value()),
-            _ => f.write_str(self.name()),
-        }
-    }
+/// The scheme with the error estimate `est` (the scheme itself for `Embedded`, wrapped in step
+/// doubling for `Doubling`).
+fn build_estimating(scheme: SchemeName, model: &JetModel, est: crate::study::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
+    Ok(match est {
+        crate::study::Estimator::Doubling => scheme::build_doubled(model, scheme, &model.name)?,
+        _ => scheme::build(model, scheme, &model.name)?,
+    })
 }
 
 /// End condition.
@@ -252,7 +151,7 @@ pub fn tree_spec(cell: f64, end: f64) -> Result<TreeSpec> {
 #[derive(Debug, Clone)]
 pub struct RunConfig {
     /// Scheme.
-    pub scheme: JetScheme,
+    pub scheme: SchemeName,
     /// Time step (s).
     pub dt: f64,
     /// End condition.
@@ -399,17 +298,8 @@ impl JetAdaptive {
     }
 
     /// The estimator this resolves to for `scheme` (never `Auto`).
-    pub fn resolve(&self, scheme: &JetScheme) -> Result<crate::study::Estimator> {
-        use crate::study::Estimator;
-        match scheme {
-            JetScheme::Generic(s) => self.estimator.resolve(*s),
-            _ if self.estimator == Estimator::Embedded => Err(Error::invalid(
-                "--estimator",
-                "embedded",
-                format!("scheme `{scheme}` has no embedded error estimate (platen15, sra1 and sra3 have one); use doubling or auto"),
-            )),
-            _ => Ok(Estimator::Doubling),
-        }
+    pub fn resolve(&self, scheme: SchemeName) -> Result<crate::study::Estimator> {
+        self.estimator.resolve(scheme)
     }
 }
 
@@ -418,7 +308,7 @@ impl JetAdaptive {
 impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
-            scheme: JetScheme::Legacy,
+            scheme: super::schemes::LEGACY,
             dt: 1e-8,
             stop: Stop::FirstHit { max_time: 1.0 },
             seed: 1,
@@ -452,7 +342,7 @@ impl RunConfig {
             },
         };
         Ok(RunConfig {
-            scheme: JetScheme::parse(&scheme_name)?,
+            scheme: super::schemes::parse(&scheme_name)?,
             dt,
             stop,
             seed: seed.or(run.map(|r| r.seed)).unwrap_or(1),
@@ -677,21 +567,21 @@ fn run_on_worker(
     let scheme = cfg.scheme;
     let (status, adaptive) = match &cfg.adaptive {
         None => {
-            let mut sch = scheme.build(&model)?;
-            let rebuild = |m: &JetModel| scheme.build(m);
+            let mut sch = scheme::build(&model, scheme, &model.name)?;
+            let rebuild = |m: &JetModel| scheme::build(m, scheme, &m.name);
             let target = Resizable { model: &mut model, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
             (solve_events(target, &mut path, &mut ConstantStep::lattice(cfg.dt), &mut events, &mut rec, &mut ws, 0.0, end, opts), None)
         }
         Some(a) => {
-            let est = a.resolve(&scheme)?;
+            let est = a.resolve(scheme)?;
             let h_max = a.h_max(&model);
             let pi = PiConfig { h_max: HMax::Fixed(h_max), ..a.pi };
             let atol = a.atols(&model);
             let a = *a;
             let mut ctl = PiController::new(a.norm(&model)?, pi)?.with_relayout(move |d| a.norm_for(d / 7, atol));
             opts.max_steps = a.max_steps;
-            let mut sch = scheme.build_estimating(&model, est)?;
-            let rebuild = |m: &JetModel| scheme.build_estimating(m, est);
+            let mut sch = build_estimating(scheme, &model, est)?;
+            let rebuild = |m: &JetModel| build_estimating(scheme, m, est);
             let target = Resizable { model: &mut model, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
             let status = solve_events(target, &mut path, &mut ctl, &mut events, &mut rec, &mut ws, 0.0, end, opts);
             (status, Some((est, atol, h_max)))

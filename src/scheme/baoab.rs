@@ -38,7 +38,7 @@
 //! # Reference
 //! Leimkuhler & Matthews, AMRX 2013; methods.md §1.11 (BAOAB-J, proposed there).
 
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::error::{Error, Result};
 use crate::sde::{AdditiveNoise, NoiseKind, Sde};
 
@@ -59,6 +59,18 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "Leimkuhler & Matthews (2013); methods.md §1.11",
+    param: None,
+    // On the catalogue OU's split (linear drag as the exact dissipative flow):
+    // X' = e^x X + e^{x/2}σΔW, so R = e^x and V_h/V = x/sinh x.
+    stability: Stability {
+        class: |_| StepClass::Baoab,
+        factor: Some(|_, x| x.exp()),
+        ms_second_moment: None,
+        ou_ratio: Some(|_, x| {
+            let s = x.sinh();
+            if s.is_finite() { x / s } else { 0.0 }
+        }),
+    },
 };
 
 /// BAOAB-J cache.

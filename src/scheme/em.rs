@@ -20,7 +20,7 @@
 //! # Reference
 //! Kloeden & Platen (1992) §9.1; Higham, SIAM Rev. 43 (2001).
 
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{Diffusion, NoiseKind, Sde};
 
 /// Metadata.
@@ -40,6 +40,13 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive, NoiseKind::Diagonal, NoiseKind::General],
     reference: "Kloeden & Platen (1992) §9.1",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(1),
+        factor: Some(|_, x| 1.0 + x),
+        ms_second_moment: Some(|_, x, y| (1.0 + x).powi(2) + y * y),
+        ou_ratio: Some(|_, x| 1.0 / (1.0 + 0.5 * x)),
+    },
 };
 
 /// Euler–Maruyama cache.

@@ -21,7 +21,7 @@
 //! # Reference
 //! Kloeden & Platen (1992) §15.1.
 
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{AdditiveNoise, Diffusion, NoiseKind, Sde};
 
 /// Metadata.
@@ -41,6 +41,13 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "Kloeden & Platen (1992) §15.1 (15.1.1)",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(2),
+        factor: Some(|_, x| super::rk_polynomial(2, x)),
+        ms_second_moment: None,
+        ou_ratio: Some(|_, x| (2.0 + x) / (2.0 + x + 0.5 * x * x)),
+    },
 };
 
 /// Stochastic Heun cache.

@@ -42,7 +42,7 @@
 //! (2000); Higham, Mao & Stuart, SIAM J. Numer. Anal. 40 (2002).
 
 use super::newton::{Newton, NewtonFailure, NewtonOptions};
-use super::{Scheme, SchemeMeta};
+use super::{ParamSpec, Scheme, SchemeMeta, Stability, StepClass};
 use crate::error::Error;
 use crate::sde::{Diffusion, MilsteinCorrection, NoiseKind, Sde};
 
@@ -65,7 +65,23 @@ pub static META_THETA_EM: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: ALL_NOISE,
     reference: "Kloeden & Platen (1992) §12.2; Higham (2000)",
+    param: Some(THETA),
+    stability: Stability {
+        class: StepClass::DriftImplicit,
+        factor: Some(theta_factor),
+        ms_second_moment: Some(|th, x, y| ((1.0 + (1.0 - th) * x).powi(2) + y * y) / (1.0 - th * x).powi(2)),
+        ou_ratio: Some(|th, x| 1.0 / (1.0 + (1.0 - 2.0 * th) * 0.5 * x)),
+    },
 };
+
+/// θ of the θ-schemes: in [0, 1], ½ by default (trapezoidal drift).
+pub const THETA: ParamSpec = ParamSpec { symbol: "θ", default: 0.5, min: 0.0, max: 1.0, why: "" };
+
+/// `R(x) = (1 + (1−θ)x)/(1 − θx)` of the θ-schemes.
+pub fn theta_factor(th: f64, x: f64) -> f64 {
+    (1.0 + (1.0 - th) * x) / (1.0 - th * x)
+}
+
 
 /// Metadata of θ-EM at θ = ½ (trapezoidal drift: weak 2 for additive noise, order 2 on ODEs).
 pub static META_THETA_EM_HALF: SchemeMeta = SchemeMeta {
@@ -91,6 +107,13 @@ pub static META_THETA_MILSTEIN: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: ALL_NOISE,
     reference: "Kloeden & Platen (1992) §12.2; Higham (2000)",
+    param: Some(THETA),
+    stability: Stability {
+        class: StepClass::DriftImplicit,
+        factor: Some(theta_factor),
+        ms_second_moment: Some(|th, x, y| ((1.0 + (1.0 - th) * x).powi(2) + y * y + 0.5 * (y * y) * (y * y)) / (1.0 - th * x).powi(2)),
+        ou_ratio: Some(|th, x| 1.0 / (1.0 + (1.0 - 2.0 * th) * 0.5 * x)),
+    },
 };
 
 /// Metadata of θ-Milstein at θ = ½.
@@ -117,6 +140,13 @@ pub static META_SSBE: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: ALL_NOISE,
     reference: "Higham, Mao & Stuart (2002)",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::DriftImplicit(1.0),
+        factor: Some(|_, x| 1.0 / (1.0 - x)),
+        ms_second_moment: Some(|_, x, y| (1.0 + y * y) / (1.0 - x).powi(2)),
+        ou_ratio: Some(|_, x| 2.0 * (1.0 - x).powi(2) / (2.0 - x)),
+    },
 };
 
 /// A failed Newton solve, kept until the solve loop asks for it.

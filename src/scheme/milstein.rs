@@ -22,7 +22,7 @@
 //! # Reference
 //! Kloeden & Platen (1992) §10.3.
 
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{Diffusion, MilsteinCorrection, NoiseKind, Sde};
 
 /// Metadata.
@@ -42,6 +42,13 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive, NoiseKind::Diagonal, NoiseKind::General],
     reference: "Kloeden & Platen (1992) §10.3",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(1),
+        factor: Some(|_, x| 1.0 + x),
+        ms_second_moment: Some(|_, x, y| (1.0 + x).powi(2) + y * y + 0.5 * (y * y) * (y * y)),
+        ou_ratio: Some(|_, x| 1.0 / (1.0 + 0.5 * x)),
+    },
 };
 
 /// Milstein cache.

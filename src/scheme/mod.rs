@@ -4,9 +4,21 @@
 //! Schemes never draw random numbers; everything random arrives as `(ΔW, ΔZ)` from a
 //! [`crate::brownian::BrownianPath`]. Each scheme lives in one file with its documentation
 //! (update formula, orders per noise kind, cost, requirements, stability, reference) and its
-//! metadata as data ([`SchemeMeta`]), which tests, listings and the expected-order tables
-//! read. Adding a scheme = that file + a module line + a [`SchemeName`] variant + a
-//! registry line in the `build_*` functions below.
+//! metadata as data ([`SchemeMeta`]: orders, cost, its parameter, and its [`Stability`] —
+//! the step class and the closed forms the stability study checks), which tests, listings,
+//! the stability study, the jet's step-size diagnosis and the expected-order tables read.
+//!
+//! # The registry
+//! One list of names, [`SchemeName`]: the generic schemes (a variant each, built for any model
+//! whose noise structure they support, through the diffusion type's [`NoiseVisitor`]) and the
+//! schemes a model brings with it ([`SchemeName::Own`], a row [`OwnRow`] defined beside the
+//! model: JETSPIN's `legacy-jetspin` and the jet's IMEX-θ). [`build`] is the one constructor;
+//! it refuses an incompatible pair with [`Error::Incompatible`] and a sentence — the noise
+//! structure, a missing capability (BAOAB-J's kinetic split), another model's own scheme, or
+//! the model's own refusal ([`Sde::refuses`]) — and never substitutes another algorithm.
+//! Adding a generic scheme = its file (update, [`SchemeMeta`] with its stability closed
+//! forms) + a module line + a variant with its [`SchemeName::meta`] arm and constructor arm
+//! + its place in [`SchemeName::EVERY`].
 //!
 //! Drift-implicit schemes ([`implicit`], [`trapezoidal15`]) solve their stage equation by
 //! Newton ([`newton`]); a Newton failure is reported through [`Scheme::take_failure`] and
@@ -27,7 +39,9 @@ pub mod sra3;
 pub mod trapezoidal15;
 
 use crate::error::{Error, Result};
-use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, MilsteinCorrection, NoiseKind, NoiseVisitor, Sde};
+use std::any::Any;
+
+use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, MilsteinCorrection, NoiseKind, NoiseVisitor, SchemeFacts, Sde};
 
 /// The parameter θ ∈ [0, 1] of the θ-schemes (stored by its bit pattern, so that scheme names
 /// stay `Copy + Eq + Hash`).
@@ -60,7 +74,8 @@ impl Theta {
 /// `theta-em` and `theta-milstein` take θ after a colon (`theta-em:1`, `theta-em:0.75`); the
 /// bare name means θ = ½. [`Display`](std::fmt::Display) and serialisation give the same
 /// spelling (`theta-em` for θ = ½, `theta-em:1` for θ = 1), and [`SchemeName::parse`] reads it
-/// back.
+/// back. A model's own schemes are [`SchemeName::Own`] (read by [`SchemeName::parse_with`]
+/// given the model's rows).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SchemeName {
     /// Euler–Maruyama.
@@ -85,6 +100,95 @@ pub enum SchemeName {
     Trapezoidal15,
     /// BAOAB-J Langevin splitting.
     BaoabJ,
+    /// A scheme a model brings with it ([`OwnRow`]), with its parameter.
+    Own(OwnScheme),
+}
+
+/// A model's own scheme as a name: its row and its parameter (θ), if it takes one.
+#[derive(Debug, Clone, Copy)]
+pub struct OwnScheme {
+    /// The row.
+    pub row: &'static OwnRow,
+    /// The parameter, `None` for a row without one.
+    pub theta: Option<Theta>,
+}
+
+impl PartialEq for OwnScheme {
+    fn eq(&self, o: &Self) -> bool {
+        self.row.meta.name == o.row.meta.name && self.theta == o.theta
+    }
+}
+impl Eq for OwnScheme {}
+impl std::hash::Hash for OwnScheme {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.row.meta.name.hash(h);
+        self.theta.hash(h);
+    }
+}
+
+/// A registry row for a scheme that belongs to one model type (JETSPIN's scheme and the
+/// jet's IMEX-θ, defined beside the jet model): its metadata and a constructor that accepts
+/// only that model type. The model arrives type-erased (`&dyn Any`), so the generic registry
+/// needs no knowledge of the model: `build` answers `None` for any other type (the registry
+/// then refuses with [`Error::Incompatible`]) and otherwise a boxed `Box<dyn Scheme<M>>`.
+#[derive(Debug)]
+pub struct OwnRow {
+    /// Metadata (its [`SchemeMeta::param`] is the parameter the name takes).
+    pub meta: &'static SchemeMeta,
+    /// The model it belongs to, as the refusal names it ("the jet model").
+    pub model: &'static str,
+    /// The constructor: `None` when `model` is not this row's model type.
+    pub build: fn(model: &dyn Any, theta: Option<f64>) -> Option<Result<Box<dyn Any>>>,
+}
+
+/// The parameter a scheme takes after a colon (`theta-em:1`, `imex:0.5`).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct ParamSpec {
+    /// Its symbol (`θ`).
+    pub symbol: &'static str,
+    /// The value of the bare name.
+    pub default: f64,
+    /// Smallest valid value.
+    pub min: f64,
+    /// Largest valid value.
+    pub max: f64,
+    /// Why the range is what it is, for the error message (may be empty).
+    pub why: &'static str,
+}
+
+/// How a scheme's deterministic step acts on a linear system `x' = Ax`: the class the jet's
+/// step-size diagnosis maps its linearised bead modes through (`jet::diagnose`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum StepClass {
+    /// Explicit Runge–Kutta with stability polynomial `Σ_{j≤p} z^j/j!` (every explicit
+    /// p-stage method of order p ≤ 4 has it).
+    RungeKutta(u32),
+    /// JETSPIN's legacy step (methods.md §1.4.5).
+    Legacy,
+    /// IMEX-θ with the viscoelastic block implicit (methods.md §1.8).
+    Imex(f64),
+    /// BAOAB-J (methods.md §1.11).
+    Baoab,
+    /// Drift-implicit with weight θ (θ-schemes; SSBE θ = 1, implicit trapezoidal 1.5 θ = ½):
+    /// `(I − θhA) y = (I + (1−θ)hA) x`.
+    DriftImplicit(f64),
+}
+
+/// A scheme's stability facts, next to its update formula (methods.md §1.12): the closed forms
+/// the stability study sets its measurements against. `θ` is passed to every function (the
+/// value of the name's parameter, NaN for a scheme without one); `x = λh`, `y = μ√h`.
+#[derive(Debug, Clone, Copy)]
+pub struct Stability {
+    /// The step class, given θ.
+    pub class: fn(theta: f64) -> StepClass,
+    /// The deterministic amplification `R(x)` on `x' = λx`; `None` where the scheme does not
+    /// run on a scalar equation (the jet's own schemes need the jet's state layout).
+    pub factor: Option<fn(theta: f64, x: f64) -> f64>,
+    /// `E R²` of one step on `dX = λX dt + μX dW`, for schemes that take multiplicative
+    /// (diagonal) noise; schemes for additive noise have `R(x)²` at `y = 0` only.
+    pub ms_second_moment: Option<fn(theta: f64, x: f64, y: f64) -> f64>,
+    /// The stationary-variance ratio `V_h/V` on OU `dX = λX dt + σ dW` where `|R(x)| < 1`.
+    pub ou_ratio: Option<fn(theta: f64, x: f64) -> f64>,
 }
 
 impl serde::Serialize for SchemeName {
@@ -118,7 +222,7 @@ impl SchemeName {
         SchemeName::BaoabJ,
     ];
 
-    /// [`SchemeName::ALL`] followed by [`SchemeName::IMPLICIT`].
+    /// [`SchemeName::ALL`] followed by [`SchemeName::IMPLICIT`]: every generic scheme.
     pub const EVERY: [SchemeName; 13] = [
         SchemeName::Em,
         SchemeName::Milstein,
@@ -141,44 +245,96 @@ impl SchemeName {
         self.meta().name
     }
 
-    /// θ of a θ-scheme.
+    /// θ of a θ-scheme (generic or a model's own).
     pub fn theta(self) -> Option<f64> {
         match self {
             SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) => Some(t.value()),
+            SchemeName::Own(o) => o.theta.map(Theta::value),
             _ => None,
         }
     }
 
-    /// Parse a command-line name (`theta-em:1` sets θ); the error lists the valid names.
+    /// The step class ([`Stability::class`] at this name's θ).
+    pub fn step_class(self) -> StepClass {
+        (self.meta().stability.class)(self.theta().unwrap_or(f64::NAN))
+    }
+
+    /// Parse a generic scheme name (`theta-em:1` sets θ; `heun` is JETSPIN's name for
+    /// `heun-weak2`, identical without noise); the error lists the valid names.
     pub fn parse(s: &str) -> Result<Self> {
+        Self::parse_with(s, &[])
+    }
+
+    /// Parse a name among the generic schemes and a model's own rows `own`.
+    pub fn parse_with(s: &str, own: &[&'static OwnRow]) -> Result<Self> {
         let s = s.trim();
         let (base, param) = match s.split_once(':') {
             Some((b, p)) => (b.trim(), Some(p.trim())),
             None => (s, None),
         };
-        let mut names: Vec<&str> = Self::EVERY.iter().map(|n| n.as_str()).collect();
-        names.dedup();
-        let name = Self::EVERY.iter().copied().find(|n| n.as_str() == base).ok_or_else(|| Error::Unknown {
-            what: "scheme",
-            name: s.to_string(),
-            valid: format!("{} (theta-em and theta-milstein take an optional :θ in [0, 1], default 0.5)", names.join(", ")),
-        })?;
-        let theta = |p: &str| {
-            let v: f64 = p
-                .parse()
-                .map_err(|_| Error::invalid(format!("θ of scheme `{base}`"), p, "must be a number in [0, 1], e.g. theta-em:1"))?;
-            Theta::new(v)
+        let base = if base == "heun" { "heun-weak2" } else { base };
+        let unknown = || {
+            let mut names: Vec<&str> = Self::EVERY.iter().map(|n| n.as_str()).collect();
+            names.dedup();
+            names.push("heun");
+            let mut valid = names.join(", ");
+            for r in own {
+                valid.push_str(", ");
+                valid.push_str(r.meta.name);
+                if r.meta.param.is_some() {
+                    valid.push_str("[:θ]");
+                }
+            }
+            let params: Vec<String> = Self::EVERY
+                .iter()
+                .map(|n| n.meta())
+                .chain(own.iter().map(|r| r.meta))
+                .filter_map(|m| m.param.map(|p| (m.name, p)))
+                .map(|(n, p)| format!("{n} takes an optional :{} in [{}, {}], default {}", p.symbol, p.min, p.max, p.default))
+                .fold(Vec::new(), |mut v, x| {
+                    if !v.contains(&x) {
+                        v.push(x)
+                    }
+                    v
+                });
+            Error::Unknown { what: "scheme", name: s.to_string(), valid: format!("{valid} ({})", params.join("; ")) }
         };
-        match (name, param) {
-            (_, None) => Ok(name),
-            (SchemeName::ThetaEm(_), Some(p)) => Ok(SchemeName::ThetaEm(theta(p)?)),
-            (SchemeName::ThetaMilstein(_), Some(p)) => Ok(SchemeName::ThetaMilstein(theta(p)?)),
-            (_, Some(_)) => Err(Error::invalid(
-                "scheme",
-                s,
-                "only theta-em and theta-milstein take a parameter (`:θ`)",
-            )),
-        }
+        let generic = Self::EVERY.iter().copied().find(|n| n.as_str() == base);
+        let row = own.iter().copied().find(|r| r.meta.name == base);
+        let meta = match (generic, row) {
+            (Some(n), _) => n.meta(),
+            (None, Some(r)) => r.meta,
+            (None, None) => return Err(unknown()),
+        };
+        let theta = match (meta.param, param) {
+            (None, None) => None,
+            (None, Some(_)) => {
+                return Err(Error::invalid("scheme", s, "only schemes with a parameter (theta-em, theta-milstein, imex, imex-faer) take `:θ`"));
+            }
+            (Some(spec), None) => Some(Theta::new(spec.default)?),
+            (Some(spec), Some(p)) => {
+                let bad = || {
+                    let why = if spec.why.is_empty() { String::new() } else { format!(": {}", spec.why) };
+                    Error::invalid(
+                        format!("{} of scheme `{base}`", spec.symbol),
+                        p,
+                        format!("must be a number in [{}, {}]{why}, e.g. {base}:{}", spec.min, spec.max, spec.max),
+                    )
+                };
+                let v: f64 = p.parse().map_err(|_| bad())?;
+                if !(spec.min..=spec.max).contains(&v) {
+                    return Err(bad());
+                }
+                Some(Theta::new(v)?)
+            }
+        };
+        Ok(match (generic, row) {
+            (Some(SchemeName::ThetaEm(_)), _) => SchemeName::ThetaEm(theta.unwrap_or(Theta::HALF)),
+            (Some(SchemeName::ThetaMilstein(_)), _) => SchemeName::ThetaMilstein(theta.unwrap_or(Theta::HALF)),
+            (Some(n), _) => n,
+            (None, Some(row)) => SchemeName::Own(OwnScheme { row, theta }),
+            (None, None) => unreachable!("matched above"),
+        })
     }
 
     /// Metadata of this scheme.
@@ -197,16 +353,18 @@ impl SchemeName {
             SchemeName::Ssbe => &implicit::META_SSBE,
             SchemeName::Trapezoidal15 => &trapezoidal15::META,
             SchemeName::BaoabJ => &baoab::META,
+            SchemeName::Own(o) => o.row.meta,
         }
     }
 }
 
+/// The full spelling, which [`SchemeName::parse_with`] reads back: the name, plus `:θ` where θ
+/// is not the parameter's default.
 impl std::fmt::Display for SchemeName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match *self {
-            SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) if t != Theta::HALF => {
-                write!(f, "{}:{}", self.as_str(), t.value())
-            }
+        let default = self.meta().param.map(|p| p.default);
+        match (self.theta(), default) {
+            (Some(t), Some(d)) if t != d => write!(f, "{}:{}", self.as_str(), t),
             _ => f.write_str(self.as_str()),
         }
     }
@@ -251,6 +409,11 @@ pub struct SchemeMeta {
     pub noise: &'static [NoiseKind],
     /// Literature reference.
     pub reference: &'static str,
+    /// The parameter the name takes after a colon, if any.
+    pub param: Option<ParamSpec>,
+    /// Step class and stability closed forms.
+    #[serde(skip)]
+    pub stability: Stability,
 }
 
 impl SchemeMeta {
@@ -273,6 +436,19 @@ impl SchemeMeta {
             NoiseKind::Diagonal => self.weak_diagonal,
             NoiseKind::General => self.weak_general,
         }
+    }
+}
+
+/// The stability polynomial `Σ_{j≤p} x^j/j!` of an explicit p-stage Runge–Kutta method of
+/// order p (1 ≤ p ≤ 4), each power written out (the stability study's CSVs are pinned to
+/// these roundings).
+pub fn rk_polynomial(p: u32, x: f64) -> f64 {
+    match p {
+        0 => 1.0,
+        1 => 1.0 + x,
+        2 => 1.0 + x + 0.5 * x * x,
+        3 => 1.0 + x + 0.5 * x * x + x * x * x / 6.0,
+        _ => 1.0 + x + 0.5 * x * x + x * x * x / 6.0 + x * x * x * x / 24.0,
     }
 }
 
@@ -367,7 +543,23 @@ where
         SchemeName::Ssbe => Box::new(implicit::Ssbe::new(model)),
         SchemeName::Trapezoidal15 => Box::new(trapezoidal15::TrapezoidalAdditive::new(model)),
         SchemeName::BaoabJ => Box::new(baoab::BaoabJ::new(model)?),
+        SchemeName::Own(_) => return Err(not_generic(name)),
     })
+}
+
+/// The error for a model's own scheme reaching a generic constructor (never, through
+/// [`build`]).
+fn not_generic(name: SchemeName) -> Error {
+    incompatible(name, "it is a model's own scheme, not a generic one")
+}
+
+/// The sentence refusing `name` on noise of kind `kind`, listing the generic schemes that do
+/// take it (from their metadata, so a new scheme appears without an edit here).
+fn wrong_noise(name: SchemeName, kind: NoiseKind, what: &str) -> Error {
+    let mut ok: Vec<&str> = SchemeName::EVERY.iter().filter(|n| n.meta().noise.contains(&kind)).map(|n| n.as_str()).collect();
+    ok.dedup();
+    let needs: Vec<&str> = name.meta().noise.iter().filter(|k| **k != NoiseKind::None).map(|k| k.name()).collect();
+    incompatible(name, &format!("it needs {} noise, and this model's noise is {what}; use {}", needs.join(" or "), ok.join(", ")))
 }
 
 /// Schemes for diagonal noise.
@@ -384,12 +576,7 @@ where
         SchemeName::ThetaMilstein(t) => Ok(Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value())))),
         SchemeName::Ssbe => Ok(Box::new(implicit::Ssbe::new(model))),
         SchemeName::Trapezoidal15 => Ok(Box::new(trapezoidal15::TrapezoidalDiagonal::new(model))),
-        SchemeName::Sra1 | SchemeName::Sra3 | SchemeName::HeunWeak2 | SchemeName::BaoabJ => Err(incompatible(
-            name,
-            "it needs additive (constant) noise, and this model's noise is diagonal \
-             (state-dependent); use em, milstein, platen15, theta-em, theta-milstein, ssbe or \
-             trapezoidal15",
-        )),
+        _ => Err(wrong_noise(name, NoiseKind::Diagonal, "diagonal (state-dependent)")),
     }
 }
 
@@ -413,11 +600,7 @@ where
              only scalar noise (m = 1) is supported",
         )),
         SchemeName::ThetaMilstein(t) => Ok(Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value())))),
-        _ => Err(incompatible(
-            name,
-            "it needs additive or diagonal noise, and this model's noise is general \
-             (state-dependent, non-diagonal); use em, milstein, theta-em, theta-milstein or ssbe",
-        )),
+        _ => Err(wrong_noise(name, NoiseKind::General, "general (state-dependent, non-diagonal)")),
     }
 }
 
@@ -455,8 +638,29 @@ impl<M: Sde> NoiseVisitor<M> for Builder {
 }
 
 /// Build scheme `name` for `model`, naming the problem in an incompatibility error.
-pub fn build<M: Sde>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
-    M::Diffusion::accept(model, Builder(name)).map_err(|e| match e {
+///
+/// The model may refuse first ([`Sde::refuses`], e.g. the jet refuses drift-implicit schemes
+/// with the reason); a model's own scheme builds only for its model; a generic one builds for
+/// the noise structure the diffusion type declares. Models are owned values (`'static`, as every
+/// [`crate::catalogue::TestProblem`] is): a model's own row recognises its model by type. A
+/// model that shares data with others holds it in an `Arc`.
+pub fn build<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
+    let facts = SchemeFacts { name: name.as_str(), drift_implicit: matches!(name.step_class(), StepClass::DriftImplicit(_)) };
+    let built = match (model.refuses(&facts), name) {
+        (Some(reason), _) => Err(incompatible(name, &reason)),
+        (None, SchemeName::Own(o)) => match (o.row.build)(model as &dyn Any, o.theta.map(Theta::value)) {
+            None => Err(incompatible(
+                name,
+                &format!("it is {}'s own scheme ({}) and builds for that model only", o.row.model, o.row.meta.title),
+            )),
+            Some(Err(e)) => Err(e),
+            Some(Ok(b)) => b.downcast::<Box<dyn Scheme<M>>>().map(|b| *b).map_err(|_| {
+                Error::invalid("scheme", name, "its row built a scheme for another model type (a registry bug)")
+            }),
+        },
+        (None, _) => M::Diffusion::accept(model, Builder(name)),
+    };
+    built.map_err(|e| match e {
         Error::Incompatible { scheme, reason, .. } => Error::Incompatible {
             scheme,
             problem: problem.to_string(),

@@ -45,7 +45,7 @@
 //! # Reference
 //! Kloeden & Platen (1992) §11.2 (11.2.1, 11.2.19).
 
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, NoiseKind, Sde};
 
 /// Metadata.
@@ -65,7 +65,27 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: true,
     noise: &[NoiseKind::None, NoiseKind::Additive, NoiseKind::Diagonal],
     reference: "Kloeden & Platen (1992) §11.2",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(2),
+        factor: Some(|_, x| super::rk_polynomial(2, x)),
+        // The ΔZ of the J_a b term cancels against that of L⁰b I_(0,1) on this equation (both
+        // λμX): the noise coefficient is y(1+x) and R depends on ΔW only.
+        ms_second_moment: Some(|_, x, y| {
+            let y2 = y * y;
+            let y4 = y2 * y2;
+            (1.0 + x + 0.5 * x * x).powi(2) + y2 * (1.0 + x).powi(2) + 0.5 * y4 + y4 * (x + y).powi(2) / 6.0
+        }),
+        ou_ratio: Some(ou_ratio),
+    },
 };
+
+/// `V_h/V` on OU: `8(x²+3x+3)/(3(x+2)(x²+2x+4))` (also SRA1's: the two agree on linear
+/// problems).
+pub fn ou_ratio(_theta: f64, x: f64) -> f64 {
+    8.0 * (x * x + 3.0 * x + 3.0) / (3.0 * (x + 2.0) * (x * x + 2.0 * x + 4.0))
+}
+
 
 /// Platen 1.5 for additive noise (naive or grouped form, chosen from the model's structure).
 #[derive(Debug, Clone)]

@@ -22,7 +22,7 @@
 //! # Reference
 //! A. Rößler, SIAM J. Numer. Anal. 48 (2010) 922–952.
 
-use super::SchemeMeta;
+use super::{SchemeMeta, Stability, StepClass};
 use super::sra::SraTableau;
 use crate::sde::NoiseKind;
 
@@ -43,6 +43,13 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: true,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "Rößler, SIAM J. Numer. Anal. 48 (2010)",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(2),
+        factor: Some(|_, x| super::rk_polynomial(2, x)),
+        ms_second_moment: None,
+        ou_ratio: Some(super::platen15::ou_ratio),
+    },
 };
 
 /// The SRA1 tableau.

@@ -23,7 +23,7 @@
 //! # Reference
 //! A. Rößler, SIAM J. Numer. Anal. 48 (2010) 922–952.
 
-use super::SchemeMeta;
+use super::{SchemeMeta, Stability, StepClass};
 use super::sra::SraTableau;
 use crate::sde::NoiseKind;
 
@@ -44,6 +44,15 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: true,
     noise: &[NoiseKind::None, NoiseKind::Additive],
     reference: "Rößler, SIAM J. Numer. Anal. 48 (2010)",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::RungeKutta(3),
+        factor: Some(|_, x| super::rk_polynomial(3, x)),
+        ms_second_moment: None,
+        ou_ratio: Some(|_, x| {
+            24.0 * (x * x + 3.0 * x + 3.0) / ((x * x + 3.0 * x + 6.0) * (x * x * x + 3.0 * x * x + 6.0 * x + 12.0))
+        }),
+    },
 };
 
 /// The SRA3 tableau.

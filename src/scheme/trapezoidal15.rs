@@ -41,7 +41,7 @@
 
 use super::implicit::{Failed, nominal_evals};
 use super::newton::{Newton, NewtonOptions};
-use super::{Scheme, SchemeMeta};
+use super::{Scheme, SchemeMeta, Stability, StepClass};
 use crate::error::Error;
 use crate::sde::{AdditiveNoise, DiagonalNoise, Diffusion, NoiseKind, Sde};
 
@@ -62,6 +62,18 @@ pub static META: SchemeMeta = SchemeMeta {
     embedded_estimate: false,
     noise: &[NoiseKind::None, NoiseKind::Additive, NoiseKind::Diagonal],
     reference: "Kloeden & Platen (1992) §12.3",
+    param: None,
+    stability: Stability {
+        class: |_| StepClass::DriftImplicit(0.5),
+        factor: Some(|_, x| (1.0 + 0.5 * x) / (1.0 - 0.5 * x)),
+        // Noise coefficient y(1+x/2)/(1−x/2): the ΔZ terms cancel as in Platen 1.5.
+        ms_second_moment: Some(|_, x, y| {
+            let y2 = y * y;
+            let y4 = y2 * y2;
+            ((1.0 + 0.5 * x).powi(2) * (1.0 + y2) + 0.5 * y4 + y4 * (x + y).powi(2) / 6.0) / (1.0 - 0.5 * x).powi(2)
+        }),
+        ou_ratio: Some(|_, x| 1.0 + x * x / 12.0),
+    },
 };
 
 /// Shared buffers of both noise forms.

@@ -86,7 +86,7 @@ pub(crate) struct Runner<M: Sde> {
     ws: Workspace,
 }
 
-impl<M: Sde> Runner<M> {
+impl<M: Sde + 'static> Runner<M> {
     pub(crate) fn new(model: &M, name: SchemeName, problem: &str) -> Result<Self> {
         Ok(Runner {
             scheme: scheme::build(model, name, problem)?,
@@ -168,7 +168,10 @@ impl Estimator {
             Estimator::Embedded if !has => Err(Error::invalid(
                 "estimator",
                 "embedded",
-                format!("scheme `{scheme}` has no embedded error estimate (platen15, sra1 and sra3 have one); use `doubling` or `auto`"),
+                format!(
+                    "scheme `{scheme}` has no embedded error estimate ({} have one); use `doubling` or `auto`",
+                    SchemeName::EVERY.iter().filter(|s| s.meta().embedded_estimate).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                ),
             )),
             e => Ok(e),
         }

@@ -67,23 +67,19 @@ use crate::scheme::{self, SchemeName};
 use crate::sde::Sde;
 use crate::solve::{SolveOptions, Workspace, solve};
 
-/// The scheme's deterministic amplification `R(x)` on `x' = λx`, `x = λh`.
+/// The scheme's deterministic amplification `R(x)` on `x' = λx`, `x = λh`
+/// ([`Stability::factor`](crate::scheme::Stability) in the scheme's file; NaN for a scheme
+/// without a scalar form — a model's own).
 ///
 /// `baoab-j` is given for the catalogue OU's split (linear drag as the exact dissipative
 /// flow): `R = e^x`.
 pub fn deterministic_factor(name: SchemeName, x: f64) -> f64 {
-    match name {
-        SchemeName::Em | SchemeName::Milstein => 1.0 + x,
-        SchemeName::Platen15 | SchemeName::Sra1 | SchemeName::HeunWeak2 => 1.0 + x + 0.5 * x * x,
-        SchemeName::Sra3 => 1.0 + x + 0.5 * x * x + x * x * x / 6.0,
-        SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) => {
-            let th = t.value();
-            (1.0 + (1.0 - th) * x) / (1.0 - th * x)
-        }
-        SchemeName::Ssbe => 1.0 / (1.0 - x),
-        SchemeName::Trapezoidal15 => (1.0 + 0.5 * x) / (1.0 - 0.5 * x),
-        SchemeName::BaoabJ => x.exp(),
-    }
+    name.meta().stability.factor.map_or(f64::NAN, |r| r(theta(name), x))
+}
+
+/// θ of the name, NaN for a scheme without a parameter (what the closed forms take).
+fn theta(name: SchemeName) -> f64 {
+    name.theta().unwrap_or(f64::NAN)
 }
 
 /// Whether the scheme integrates the multiplicative test equation (diagonal noise).
@@ -92,7 +88,8 @@ pub fn ms_applies(name: SchemeName) -> bool {
 }
 
 /// Analytic `E R²` of one step on `dX = λX dt + μX dW`, with `x = λh` and `y = μ√h` (signed),
-/// where it is known (methods.md §1.2–§1.9):
+/// where it is known (methods.md §1.2–§1.9; each scheme's
+/// [`Stability::ms_second_moment`](crate::scheme::Stability)):
 ///
 /// | scheme | `E R²` |
 /// |---|---|
@@ -109,35 +106,17 @@ pub fn ms_applies(name: SchemeName) -> bool {
 /// coefficient is `y(1+x)` (Platen) and `y(1+x/2)/(1−x/2)` (trapezoidal), and `R` depends on
 /// `ΔW` only. Schemes for additive noise only have `R(x)²` at `y = 0` and `None` otherwise.
 pub fn ms_second_moment(name: SchemeName, x: f64, y: f64) -> Option<f64> {
-    let y2 = y * y;
-    let y4 = y2 * y2;
-    Some(match name {
-        SchemeName::Em => (1.0 + x).powi(2) + y2,
-        SchemeName::Milstein => (1.0 + x).powi(2) + y2 + 0.5 * y4,
-        SchemeName::Platen15 => {
-            (1.0 + x + 0.5 * x * x).powi(2) + y2 * (1.0 + x).powi(2) + 0.5 * y4 + y4 * (x + y).powi(2) / 6.0
-        }
-        SchemeName::ThetaEm(t) => {
-            let th = t.value();
-            ((1.0 + (1.0 - th) * x).powi(2) + y2) / (1.0 - th * x).powi(2)
-        }
-        SchemeName::ThetaMilstein(t) => {
-            let th = t.value();
-            ((1.0 + (1.0 - th) * x).powi(2) + y2 + 0.5 * y4) / (1.0 - th * x).powi(2)
-        }
-        SchemeName::Ssbe => (1.0 + y2) / (1.0 - x).powi(2),
-        SchemeName::Trapezoidal15 => {
-            ((1.0 + 0.5 * x).powi(2) * (1.0 + y2) + 0.5 * y4 + y4 * (x + y).powi(2) / 6.0) / (1.0 - 0.5 * x).powi(2)
-        }
-        SchemeName::Sra1 | SchemeName::Sra3 | SchemeName::HeunWeak2 | SchemeName::BaoabJ if y == 0.0 => {
-            deterministic_factor(name, x).powi(2)
-        }
-        SchemeName::Sra1 | SchemeName::Sra3 | SchemeName::HeunWeak2 | SchemeName::BaoabJ => return None,
-    })
+    let st = name.meta().stability;
+    match st.ms_second_moment {
+        Some(f) => Some(f(theta(name), x, y)),
+        None if y == 0.0 => st.factor.map(|r| r(theta(name), x).powi(2)),
+        None => None,
+    }
 }
 
 /// Analytic stationary-variance ratio `V_h/V` on OU `dX = λX dt + σ dW`, `x = λh < 0`
-/// (methods.md §1.12 and T1; `inf` where the scheme is unstable, `|R(x)| ≥ 1`):
+/// (methods.md §1.12 and T1; `inf` where the scheme is unstable, `|R(x)| ≥ 1`; each scheme's
+/// [`Stability::ou_ratio`](crate::scheme::Stability), NaN for one without it):
 ///
 /// | scheme | `V_h/V` |
 /// |---|---|
@@ -153,21 +132,7 @@ pub fn ou_ratio(name: SchemeName, x: f64) -> f64 {
     if deterministic_factor(name, x).abs() >= 1.0 {
         return f64::INFINITY;
     }
-    match name {
-        SchemeName::Em | SchemeName::Milstein => 1.0 / (1.0 + 0.5 * x),
-        SchemeName::Platen15 | SchemeName::Sra1 => 8.0 * (x * x + 3.0 * x + 3.0) / (3.0 * (x + 2.0) * (x * x + 2.0 * x + 4.0)),
-        SchemeName::Sra3 => {
-            24.0 * (x * x + 3.0 * x + 3.0) / ((x * x + 3.0 * x + 6.0) * (x * x * x + 3.0 * x * x + 6.0 * x + 12.0))
-        }
-        SchemeName::HeunWeak2 => (2.0 + x) / (2.0 + x + 0.5 * x * x),
-        SchemeName::ThetaEm(t) | SchemeName::ThetaMilstein(t) => 1.0 / (1.0 + (1.0 - 2.0 * t.value()) * 0.5 * x),
-        SchemeName::Ssbe => 2.0 * (1.0 - x).powi(2) / (2.0 - x),
-        SchemeName::Trapezoidal15 => 1.0 + x * x / 12.0,
-        SchemeName::BaoabJ => {
-            let s = x.sinh();
-            if s.is_finite() { x / s } else { 0.0 }
-        }
-    }
+    name.meta().stability.ou_ratio.map_or(f64::NAN, |v| v(theta(name), x))
 }
 
 /// Configuration of the mean-square region.
@@ -250,7 +215,7 @@ pub fn unit_increments(samples: usize, seed: u64) -> Vec<(f64, f64, f64)> {
 /// Stratified estimate and standard error of `E R²` from `incs` ([`unit_increments`]; the
 /// variance of stratum `s` is estimated from its two draws, `Var = Σ_s (w₁R₁² − w₂R₂²)²`),
 /// for one step of `name` at `h = 1` from `X₀ = 1` on the scalar `model`.
-fn one_step_r2<M: Sde>(model: &M, name: SchemeName, incs: &[(f64, f64, f64)]) -> Result<(f64, f64)> {
+fn one_step_r2<M: Sde + 'static>(model: &M, name: SchemeName, incs: &[(f64, f64, f64)]) -> Result<(f64, f64)> {
     let mut s = scheme::build(model, name, "stability test equation")?;
     let needs_dz = s.meta().needs_dz;
     let (mut sum, mut var) = (0.0, 0.0);
@@ -435,7 +400,7 @@ impl<M> Observer<M> for SecondMoment {
 /// Run `n_steps` steps of `name` on `model` at step `h` from `x0` on the grid path of chain
 /// `chain`; `Σ X²` after `burn` steps and the count, or `None` if the run diverged.
 #[allow(clippy::too_many_arguments)]
-fn chain<M: Sde>(model: &M, name: SchemeName, h: f64, x0: f64, burn: u64, n_steps: u64, seed: u64, chain: u64) -> Result<Option<(f64, u64)>> {
+fn chain<M: Sde + 'static>(model: &M, name: SchemeName, h: f64, x0: f64, burn: u64, n_steps: u64, seed: u64, chain: u64) -> Result<Option<(f64, u64)>> {
     let mut s = scheme::build(model, name, "stiff-ou")?;
     let mut path = GridPath::new(0.0, h, trajectory_key(seed, chain), &[model.noise_key(0)])?;
     let mut ws = Workspace::for_model(model);
