@@ -665,7 +665,7 @@ fn ou_variance_measured_matches_closed_forms() {
     cfg.chains = 32;
     cfg.rel_se = 0.015;
     let pts = stability::ou_variance(&cfg, &Progress::hidden()).unwrap();
-    assert_eq!(pts.len(), 13 * 4);
+    assert_eq!(pts.len(), SchemeName::EVERY.len() * 4);
     let t31 = 2.0395; // t_{0.975, 31}
     for p in &pts {
         if p.ratio_analytic.is_infinite() {
@@ -823,8 +823,10 @@ fn stability_command_boundary_agrees() {
     assert_eq!(&h[..5], &["scheme", "lambda_h", "mu2_h", "measured_stable", "analytic_stable"]);
     let col = |n: &str| h.iter().position(|c| c == n).unwrap();
     let (cs, cx, cy, cm, ca) = (col("scheme"), col("lambda_h"), col("mu2_h"), col("measured_stable"), col("analytic_stable"));
-    // 9 schemes for multiplicative noise on the full grid, 4 additive-only on the μ = 0 row.
-    assert_eq!(rows.len(), 9 * nx * ny + 4 * nx);
+    // The schemes for multiplicative noise on the full grid, the additive-only ones on the
+    // μ = 0 row.
+    let multiplicative = SchemeName::EVERY.iter().filter(|s| stability::ms_applies(**s)).count();
+    assert_eq!(rows.len(), multiplicative * nx * ny + (SchemeName::EVERY.len() - multiplicative) * nx);
     for r in &rows {
         assert!(r[cm] == "true" || r[cm] == "false");
         assert!(r[ca] == "true" || r[ca] == "false");
@@ -868,7 +870,7 @@ fn stability_command_boundary_agrees() {
     }
     let (h, rows) = read_csv(&dir.join("ou_variance.csv"));
     assert_eq!(&h[..6], &["scheme", "lambda_h", "ratio_measured", "ci_low", "ci_high", "ratio_analytic"]);
-    assert_eq!(rows.len(), 13 * 2);
+    assert_eq!(rows.len(), SchemeName::EVERY.len() * 2);
     assert!(std::fs::read_to_string(dir.join("ou_variance.svg")).unwrap().starts_with("<svg"));
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["command"], "stability");

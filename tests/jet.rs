@@ -87,15 +87,8 @@ fn noisy_runs_are_reproducible() {
 #[test]
 fn every_scheme_runs_on_the_jet() {
     let sc = scene("paper-case-2.toml");
-    for s in [
-        jetsde::jet::schemes::LEGACY,
-        SchemeName::Em,
-        SchemeName::Milstein,
-        SchemeName::Platen15,
-        SchemeName::Sra1,
-        SchemeName::Sra3,
-        SchemeName::HeunWeak2,
-    ] {
+    // Every explicit scheme of the registry, and JETSPIN's.
+    for s in std::iter::once(jetsde::jet::schemes::LEGACY).chain(SchemeName::ALL) {
         let r = run::run(&sc, &cfg(s, 1e-8, 2e-4, 3), None, &|_| {}).unwrap();
         assert!(r.last.lambda.is_finite() && r.last.n >= 2, "{}: {:?}", s.as_str(), r.last);
         if s == SchemeName::Platen15 {
@@ -401,17 +394,10 @@ fn every_scheme_integrates_the_stretched_element() {
     let sc = scene("maxwell-stretch.toml");
     let (mu, rate, tau, h) = (2.0, 100.0, 4e-4, 1e-5);
     let exact = mu * rate * (1.0 - (-1.0f64).exp());
-    for s in [
-        jetsde::jet::schemes::LEGACY,
-        SchemeName::Em,
-        SchemeName::Milstein,
-        SchemeName::Platen15,
-        SchemeName::Sra1,
-        SchemeName::Sra3,
-        SchemeName::HeunWeak2,
-    ] {
+    // Every explicit scheme of the registry, and JETSPIN's.
+    for s in std::iter::once(jetsde::jet::schemes::LEGACY).chain(SchemeName::ALL) {
         let err = (stretch_end(&sc, s, h, tau).0 - exact).abs();
-        let first = matches!(s, SchemeName::Em | SchemeName::Milstein);
+        let first = s.meta().ode_order == 1.0;
         let bound = if first { 1.1 * (h / tau) / 2.0 * (-1.0f64).exp() * mu * rate } else { heun_bound(tau, h, tau, mu * rate) };
         eprintln!("{}: error {err:e}, bound {bound:e}", s.as_str());
         assert!(err < bound, "{}: error {err:e}, bound {bound:e}", s.as_str());

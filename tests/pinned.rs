@@ -148,7 +148,10 @@ fn outputs_are_bit_identical_to_before_the_one_loop_change() {
     run(&["run", extra.to_str().unwrap(), "--dt", "1e-6", "--until", "0.025", "--print-every", "1e-3", "--threads", "2"], &root.join("late-run"));
     run(&["ensemble", &case2, "--trajectories", "2", "--dt", "1e-6", "--until", "0.03", "--series", "--print-every", "1e-3", "--threads", "2"], &root.join("late-ensemble"));
     run(&["showcase", "--paths", "200"], &root.join("showcase"));
-    run(&["stability"], &root.join("stability"));
+    // The schemes registered when the pins were taken, in their order (a scheme added since
+    // adds rows to the default run, which is not a change of the pinned ones).
+    let pinned_schemes = "em,milstein,platen15,sra1,sra3,heun-weak2,theta-em,theta-em:1,theta-milstein,theta-milstein:1,ssbe,trapezoidal15,baoab-j";
+    run(&["stability", "--schemes", pinned_schemes], &root.join("stability"));
 
     let mut got = Vec::new();
     for sub in ["first-hit-legacy-jetspin", "first-hit-sra3", "first-hit-imex"] {

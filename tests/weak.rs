@@ -8,7 +8,7 @@ use jetsde::study::Problem;
 use jetsde::scheme::SchemeName;
 use jetsde::study::{Progress, WeakConfig, fit};
 
-fn additive() -> [SchemeName; 6] {
+fn additive() -> [SchemeName; SchemeName::ALL.len()] {
     SchemeName::ALL
 }
 

@@ -512,8 +512,8 @@ pub(super) struct JetStepArgs {
     /// (velocities, τ = μ/G), tol·G (stresses).
     #[arg(long, requires = "adaptive")]
     tol: Option<f64>,
-    /// Error estimator of --adaptive: auto (embedded for platen15, sra1, sra3; else step
-    /// doubling), embedded, doubling.
+    /// Error estimator of --adaptive: auto (embedded where the scheme has one, the `est`
+    /// column of `jetsde list`; else step doubling), embedded, doubling.
     #[arg(long, default_value = "auto", requires = "adaptive")]
     estimator: String,
     /// Override atol of the positions (m).

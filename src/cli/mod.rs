@@ -89,8 +89,8 @@ enum Command {
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
-        /// Scheme: legacy-jetspin, heun, imex[:θ], imex-faer[:θ], baoab-j, em, milstein,
-        /// platen15, sra1, sra3, heun-weak2.
+        /// Scheme: any explicit or splitting scheme `jetsde list` shows, or one of the jet's own
+        /// (legacy-jetspin, imex[:θ], imex-faer[:θ]); heun is heun-weak2.
         #[arg(long)]
         scheme: Option<String>,
         /// Time step in seconds (default: the scene's run.dt_s).
