@@ -35,12 +35,13 @@ fn exact_recursion_weak_orders() {
 }
 
 /// Stationary variance ratios V_h/V on OU at x = λh = −0.5 (methods.md T1 table: EM 4/3,
-/// Platen/SRA1 0.95726, SRA3 0.91866), from the exact recursion after 400 steps (the
+/// Platen/SRA1 0.95726, SRA3 0.91866; SRA-Kutta3 1.05810 from its own closed form
+/// −2x(1 + k + k²/3)/(1 − R²), k = x(1 + x/2)), from the exact recursion after 400 steps (the
 /// transient R^400 is below 1e-70). Tolerance 5e-6: the table's rounding.
 #[test]
 fn ou_stationary_variance_ratios() {
     let p = Ou::new("ou-long", -1.0, 1.0, 0.0, 200.0);
-    let cases = [(SchemeName::Em, 4.0 / 3.0), (SchemeName::Platen15, 0.95726), (SchemeName::Sra1, 0.95726), (SchemeName::Sra3, 0.91866)];
+    let cases = [(SchemeName::Em, 4.0 / 3.0), (SchemeName::Platen15, 0.95726), (SchemeName::Sra1, 0.95726), (SchemeName::Sra3, 0.91866), (SchemeName::SraKutta3, 1.05810)];
     for (s, want) in cases {
         let pts = p.weak_exact(s, &[400]).unwrap().unwrap();
         let v = pts.iter().find(|q| q.target == "E[x0^2]").unwrap().value;

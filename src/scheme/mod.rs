@@ -36,6 +36,7 @@ pub mod platen15;
 pub mod sra;
 pub mod sra1;
 pub mod sra3;
+pub mod sra_kutta3;
 pub mod trapezoidal15;
 
 use crate::error::{Error, Result};
@@ -88,6 +89,8 @@ pub enum SchemeName {
     Sra1,
     /// Rößler SRA3.
     Sra3,
+    /// SRA with Kutta's RK3 drift part.
+    SraKutta3,
     /// Stochastic Heun, weak order 2 (additive noise).
     HeunWeak2,
     /// Drift-implicit θ-Euler–Maruyama (`theta-em[:θ]`).
@@ -202,13 +205,14 @@ impl SchemeName {
     /// ones and [`SchemeName::EVERY`] both (the existing conformance, order and identity
     /// tables iterate this list, whose entries share their assumptions: explicit
     /// Runge–Kutta deterministic parts, fixed cost per step).
-    pub const ALL: [SchemeName; 6] = [
+    pub const ALL: [SchemeName; 7] = [
         SchemeName::Em,
         SchemeName::Milstein,
         SchemeName::Platen15,
         SchemeName::Sra1,
         SchemeName::Sra3,
         SchemeName::HeunWeak2,
+        SchemeName::SraKutta3,
     ];
 
     /// The drift-implicit and splitting schemes, the θ-schemes at θ = ½ and θ = 1.
@@ -223,13 +227,14 @@ impl SchemeName {
     ];
 
     /// [`SchemeName::ALL`] followed by [`SchemeName::IMPLICIT`]: every generic scheme.
-    pub const EVERY: [SchemeName; 13] = [
+    pub const EVERY: [SchemeName; 14] = [
         SchemeName::Em,
         SchemeName::Milstein,
         SchemeName::Platen15,
         SchemeName::Sra1,
         SchemeName::Sra3,
         SchemeName::HeunWeak2,
+        SchemeName::SraKutta3,
         SchemeName::ThetaEm(Theta::HALF),
         SchemeName::ThetaEm(Theta::ONE),
         SchemeName::ThetaMilstein(Theta::HALF),
@@ -345,6 +350,7 @@ impl SchemeName {
             SchemeName::Platen15 => &platen15::META,
             SchemeName::Sra1 => &sra1::META,
             SchemeName::Sra3 => &sra3::META,
+            SchemeName::SraKutta3 => &sra_kutta3::META,
             SchemeName::HeunWeak2 => &heun::META,
             SchemeName::ThetaEm(t) if t == Theta::HALF => &implicit::META_THETA_EM_HALF,
             SchemeName::ThetaEm(_) => &implicit::META_THETA_EM,
@@ -537,6 +543,7 @@ where
         SchemeName::Platen15 => Box::new(platen15::PlatenAdditive::new(model)),
         SchemeName::Sra1 => Box::new(sra::Sra::new(model, &sra1::TABLEAU)),
         SchemeName::Sra3 => Box::new(sra::Sra::new(model, &sra3::TABLEAU)),
+        SchemeName::SraKutta3 => Box::new(sra::Sra::new(model, &sra_kutta3::TABLEAU)),
         SchemeName::HeunWeak2 => Box::new(heun::StochasticHeun::new(model)),
         SchemeName::ThetaEm(t) => Box::new(implicit::ThetaEm(implicit::ThetaStep::em(model, t.value()))),
         SchemeName::ThetaMilstein(t) => Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value()))),
