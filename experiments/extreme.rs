@@ -1,6 +1,6 @@
 //! The extreme-case suite (issue 4 item 5; methods.md §3.5): every jet scheme on every scene
 //! of `experiments/scenes/extreme/`, at the scene's `[run] dt_s` for a short fixed simulated
-//! time, under the stability guard of `jetsde::jet::diagnose`.
+//! time, under the stability guard of `jetsde::study::jet::diagnose`.
 //!
 //! Each run ends **stable** (finite, every bead's speed equivalent `v_eq ≤ v_cap` to the end),
 //! **stopped** with the guard's diagnosis (time, bead id, largest force term at that bead, the
@@ -18,7 +18,7 @@ use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use jetsde::jet::diagnose::guarded;
+use jetsde::study::jet::diagnose::guarded;
 use jetsde::scheme::SchemeName;
 use jetsde::jet::scene::Scene;
 use jetsde::report::CsvOut;

@@ -1,7 +1,7 @@
 //! Scheme comparison on the jet (issue 4 item 6): strong and weak error against step size
 //! and against run time, on a developed jet with the bead set fixed over the window, for the
 //! scene as it is and a stiff variant (smaller viscosity, larger G/μ). See
-//! `jetsde::jet::compare` for the method.
+//! `jetsde::study::jet::compare` for the method.
 //!
 //! Data: `jet_compare.csv`. Figures: `jet_compare_{strong,weak,work}_<case>.svg`.
 
@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
-use jetsde::jet::compare::{CompareConfig, compare};
+use jetsde::study::jet::compare::{CompareConfig, compare};
 use jetsde::scheme::SchemeName;
 use jetsde::jet::scene::Scene;
 use jetsde::plot::{LogLog, Series};

@@ -25,7 +25,7 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 use jetsde::jet::paper::{self, TABLE2, TABLE3};
-use jetsde::jet::ensemble::{self, EnsembleOutputs};
+use jetsde::study::jet::ensemble::{self, EnsembleOutputs};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 use jetsde::plot::maps;

@@ -30,6 +30,7 @@ pub mod report;
 pub mod scheme;
 pub mod sde;
 pub mod solve;
+pub mod stats;
 pub mod study;
 pub mod vmath;
 

@@ -2,7 +2,7 @@
 //! two scenes of `experiments/scenes/extreme/` for short windows (a few seconds in all). The
 //! whole suite is `cargo run --release --bin experiments -- --full --only extreme`.
 
-use jetsde::jet::diagnose::guarded;
+use jetsde::study::jet::diagnose::guarded;
 use jetsde::scheme::SchemeName;
 use jetsde::jet::scene::Scene;
 

@@ -1,7 +1,7 @@
 //! The jet model: invariants, determinism, every scheme on the whole state, and (heavy) the
 //! reproduction of JETSPIN's input-3 log.
 
-use jetsde::jet::ensemble;
+use jetsde::study::jet::ensemble;
 use jetsde::jet::model::JetModel;
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;

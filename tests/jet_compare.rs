@@ -2,7 +2,7 @@
 //! stiff variant of case II (μ = 0.02 Pa s, τ = μ/G = 4e-6 s), 2 paths. The full study is
 //! `cargo run --release --bin experiments -- --full --only jet_compare` (experiments/README.md).
 
-use jetsde::jet::compare::{CompareConfig, compare};
+use jetsde::study::jet::compare::{CompareConfig, compare};
 use jetsde::jet::scene::Scene;
 
 /// EM's real-axis interval is (−2, 0), so on the relaxation rate 1/τ = 2.5e5 s⁻¹ it is stable

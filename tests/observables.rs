@@ -1,7 +1,7 @@
 //! Late observables (stationary Θ/λ/Λ, profiles along s, density field, deposition map,
 //! fibre radius) on hand-built configurations with known answers, and through the ensemble.
 
-use jetsde::jet::ensemble;
+use jetsde::study::jet::ensemble;
 use jetsde::jet::model::JetModel;
 use jetsde::jet::observables::{DensityTable, DepositionTable, FibreRadiusTable, Observations, OutputsTable, ProfilesTable, StationaryTable};
 use jetsde::jet::run::{self, RunConfig, Stop};

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use jetsde::jet::paper::{TABLE2, TABLE3};
-use jetsde::jet::ensemble::{self, EnsembleOutputs};
+use jetsde::study::jet::ensemble::{self, EnsembleOutputs};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 

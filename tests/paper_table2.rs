@@ -14,7 +14,7 @@
 //! is the standard deviation over its ten trajectories (its caption) and `se_ours` ours over
 //! √N. The comparison table is printed whatever the outcome.
 
-use jetsde::jet::ensemble;
+use jetsde::study::jet::ensemble;
 use jetsde::jet::paper::{TABLE2, table2_tolerance};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;

@@ -560,7 +560,7 @@ impl JetStepArgs {
 // Jet scenes: `jetsde dt --scene` and `jetsde work-precision --scene`
 // ---------------------------------------------------------------------------------------------
 
-use crate::jet::dt::{self as jdt, JetDtConfig, JetDtResult, JetPoint, JetRuns, JetWp, JetWpConfig, Stepping};
+use crate::study::jet::dt::{self as jdt, JetDtConfig, JetDtResult, JetPoint, JetRuns, JetWp, JetWpConfig, Stepping};
 use crate::jet::run::JetAdaptive;
 
 /// Extra columns of the jet's `dt.csv`, after [`DT_HEADER`] (one row per observable).

@@ -816,8 +816,8 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
         }
         cfg.print_every = p;
     }
-    let opts = crate::jet::ensemble::EnsembleOutputs { series: series.is_some() };
-    let res = crate::jet::ensemble::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
+    let opts = crate::study::jet::ensemble::EnsembleOutputs { series: series.is_some() };
+    let res = crate::study::jet::ensemble::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
     pb.finish();
     let res = res?;
     let meta = serde_json::json!({

@@ -56,7 +56,7 @@ use crate::sde::{NoiseKind, Sde};
 
 /// Metadata.
 pub static META: SchemeMeta = SchemeMeta {
-    name: "legacy-jetspin",
+    name: super::model::LEGACY_NAME,
     title: "JETSPIN's Platen-on-velocities scheme",
     strong_additive: Some(1.0),
     strong_additive_linear: Some(1.0),

@@ -3,18 +3,14 @@
 //!
 //! Parameters and conventions ([`params`]), scene files ([`scene`]), the drift and its
 //! terms ([`model`], [`coulomb`]), JETSPIN's scheme ([`legacy`]) and the implicit one
-//! ([`imex`]) as the registry's rows ([`schemes`]), runs and ensembles ([`run`]) through the one time loop
+//! ([`imex`]) as the registry's rows ([`schemes`]), runs ([`run`]) through the one time loop
 //! ([`crate::solve::solve_events`]) with the jet's events ([`events`]) and observers
 //! ([`record`]), the `[outputs]` table ([`outputs`]), observables ([`observables`],
-//! [`export`]), the stability guard ([`diagnose`]), the scheme comparison
-//! ([`compare`]), JETSPIN input import ([`import`]) and the paper's published tables
-//! ([`paper`]).
+//! [`export`]), JETSPIN input import ([`import`]) and the paper's published tables
+//! ([`paper`]). The jet's studies — ensembles, time-step selection, the scheme comparison and
+//! the stability guard — are in [`crate::study::jet`].
 
-pub mod compare;
 pub mod coulomb;
-pub mod diagnose;
-pub mod dt;
-pub mod ensemble;
 pub mod events;
 pub mod export;
 pub mod farfield;

@@ -54,6 +54,10 @@ use super::scene::{Scene, StressModel};
 use crate::error::{Error, Result};
 use crate::sde::{ConstantNoise, KineticSplit, NoiseGroups, Sde};
 
+/// The name of JETSPIN's scheme ([`super::legacy`], whose metadata spells it with this
+/// constant): the only scheme that runs with Coulomb multiple time stepping.
+pub const LEGACY_NAME: &str = "legacy-jetspin";
+
 type V3 = Vector3<f64>;
 
 /// The prescribed nozzle point.
@@ -1008,7 +1012,7 @@ impl Sde for JetModel {
     }
 
     fn refuses(&self, scheme: &crate::sde::SchemeFacts<'_>) -> Option<String> {
-        if self.multiple_step.is_some() && scheme.name != super::legacy::META.name {
+        if self.multiple_step.is_some() && scheme.name != LEGACY_NAME {
             return Some(
                 "Coulomb multiple time stepping (the scene's [forces.coulomb.multiple_step]) is only in legacy-jetspin, \
                  which evaluates the drift in time order (t_n, then t_n + h); remove the table or use --scheme legacy-jetspin"

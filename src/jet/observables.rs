@@ -602,7 +602,7 @@ impl Observations {
                 let means: Vec<f64> = self.trajectory_means.iter().map(|v| v[i]).filter(|v| v.is_finite()).collect();
                 let nt = means.len();
                 let (mean, se) = if nt > 0 {
-                    let s = crate::study::mean_sd(&means);
+                    let s = crate::stats::mean_sd(&means);
                     (s.mean, s.se)
                 } else {
                     (m.mean_or_nan(), f64::NAN)

@@ -1,5 +1,5 @@
 //! Running a jet: the run options ([`RunConfig`], [`JetPath`],
-//! [`JetAdaptive`]), one trajectory ([`run`]) and ensembles ([`super::ensemble`]).
+//! [`JetAdaptive`]), one trajectory ([`run`]); ensembles are [`crate::study::jet::ensemble`].
 //!
 //! A run is the one time loop, [`crate::solve::solve_events`], on the jet model with the
 //! jet's events ([`super::events::JetEvents`]: insertion, release, freezing and removal at the
@@ -29,9 +29,9 @@ use crate::solve::{Resizable, SolveOptions, Workspace, solve_events};
 
 /// The scheme with the error estimate `est` (the scheme itself for `Embedded`, wrapped in step
 /// doubling for `Doubling`).
-fn build_estimating(scheme: SchemeName, model: &JetModel, est: crate::study::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
+fn build_estimating(scheme: SchemeName, model: &JetModel, est: crate::scheme::doubling::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
     Ok(match est {
-        crate::study::Estimator::Doubling => scheme::build_doubled(model, scheme, &model.name)?,
+        crate::scheme::doubling::Estimator::Doubling => scheme::build_doubled(model, scheme, &model.name)?,
         _ => scheme::build(model, scheme, &model.name)?,
     })
 }
@@ -212,7 +212,7 @@ pub struct JetAdaptive {
     /// Dimensionless tolerance.
     pub tol: f64,
     /// Error estimator.
-    pub estimator: crate::study::Estimator,
+    pub estimator: crate::scheme::doubling::Estimator,
     /// `atol_r` (m); `None` = `tol·l_step`.
     pub atol_r: Option<f64>,
     /// `atol_v` (m/s); `None` = `tol·l_step/τ`.
@@ -235,7 +235,7 @@ impl JetAdaptive {
     pub fn new(tol: f64) -> Self {
         JetAdaptive {
             tol,
-            estimator: crate::study::Estimator::Auto,
+            estimator: crate::scheme::doubling::Estimator::Auto,
             atol_r: None,
             atol_v: None,
             atol_sigma: None,
@@ -298,7 +298,7 @@ impl JetAdaptive {
     }
 
     /// The estimator this resolves to for `scheme` (never `Auto`).
-    pub fn resolve(&self, scheme: SchemeName) -> Result<crate::study::Estimator> {
+    pub fn resolve(&self, scheme: SchemeName) -> Result<crate::scheme::doubling::Estimator> {
         self.estimator.resolve(scheme)
     }
 }
@@ -417,7 +417,7 @@ pub fn run_to_state(scene: &Scene, cfg: &RunConfig) -> Result<(JetModel, Vec<f64
 }
 
 /// [`run`] without output, calling `check` after every step ([`StepCheck`]);
-/// [`super::diagnose::Guard`] is the stability guard of the extreme-case suite.
+/// [`crate::study::jet::diagnose::Guard`] is the stability guard of the extreme-case suite.
 pub fn run_guarded(scene: &Scene, cfg: &RunConfig, check: &mut StepCheck<'_>) -> Result<RunResult> {
     run_inner(scene, cfg, None, &|_| {}, &|_, _| Ok(()), Some(check)).map(|r| r.0)
 }
@@ -644,4 +644,4 @@ fn name_bead(model: &JetModel, e: Error) -> Error {
     }
 }
 
-pub use crate::study::{MeanSd, mean_sd};
+pub use crate::stats::{MeanSd, mean_sd};

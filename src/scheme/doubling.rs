@@ -29,8 +29,8 @@
 //! # Reference
 //! Kloeden & Platen (1992) §10.4 (Richardson-type estimates); diffrax `HalfSolver`.
 
-use super::{Halves, Scheme, SchemeMeta};
-use crate::error::Error;
+use super::{Halves, Scheme, SchemeMeta, SchemeName};
+use crate::error::{Error, Result};
 use crate::sde::{Diffusion, Sde};
 
 /// Step doubling around a scheme.
@@ -152,5 +152,62 @@ impl<M: Sde> Scheme<M> for StepDoubling<M> {
     }
     fn take_failure(&mut self) -> Option<Error> {
         self.failure.take()
+    }
+}
+
+/// How an adaptive run estimates its local error (methods.md §2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Estimator {
+    /// The scheme's embedded estimate if it has one ([`crate::scheme::SchemeMeta::embedded_estimate`]:
+    /// Platen 1.5, SRA1, SRA3), else step doubling.
+    Auto,
+    /// The embedded lower-order companion (E1); an error for schemes without one.
+    Embedded,
+    /// Step doubling (E3), for any scheme.
+    Doubling,
+}
+
+impl Estimator {
+    /// Parse `auto`, `embedded` or `doubling`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim() {
+            "auto" => Ok(Estimator::Auto),
+            "embedded" => Ok(Estimator::Embedded),
+            "doubling" => Ok(Estimator::Doubling),
+            other => Err(Error::Unknown {
+                what: "error estimator",
+                name: other.to_string(),
+                valid: "auto, embedded, doubling".into(),
+            }),
+        }
+    }
+
+    /// Command-line spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Auto => "auto",
+            Estimator::Embedded => "embedded",
+            Estimator::Doubling => "doubling",
+        }
+    }
+
+    /// The estimator `self` resolves to for `scheme` (never `Auto`), or an error if the scheme
+    /// has no embedded estimate and one was asked for.
+    pub fn resolve(self, scheme: SchemeName) -> Result<Estimator> {
+        let has = scheme.meta().embedded_estimate;
+        match self {
+            Estimator::Auto if has => Ok(Estimator::Embedded),
+            Estimator::Auto => Ok(Estimator::Doubling),
+            Estimator::Embedded if !has => Err(Error::invalid(
+                "estimator",
+                "embedded",
+                format!(
+                    "scheme `{scheme}` has no embedded error estimate ({} have one); use `doubling` or `auto`",
+                    SchemeName::EVERY.iter().filter(|s| s.meta().embedded_estimate).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                ),
+            )),
+            e => Ok(e),
+        }
     }
 }

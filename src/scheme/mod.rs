@@ -160,7 +160,7 @@ pub struct ParamSpec {
 }
 
 /// How a scheme's deterministic step acts on a linear system `x' = Ax`: the class the jet's
-/// step-size diagnosis maps its linearised bead modes through (`jet::diagnose`).
+/// step-size diagnosis maps its linearised bead modes through (`study::jet::diagnose`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub enum StepClass {
     /// Explicit Runge–Kutta with stability polynomial `Σ_{j≤p} z^j/j!` (every explicit

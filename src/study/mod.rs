@@ -7,6 +7,7 @@
 
 pub mod dt;
 pub mod fit;
+pub mod jet;
 pub mod problem;
 pub mod stability;
 pub mod strong;
@@ -121,62 +122,7 @@ impl<M: Sde + 'static> Runner<M> {
     }
 }
 
-/// How an adaptive run estimates its local error (methods.md §2.1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Estimator {
-    /// The scheme's embedded estimate if it has one ([`crate::scheme::SchemeMeta::embedded_estimate`]:
-    /// Platen 1.5, SRA1, SRA3), else step doubling.
-    Auto,
-    /// The embedded lower-order companion (E1); an error for schemes without one.
-    Embedded,
-    /// Step doubling (E3), for any scheme.
-    Doubling,
-}
-
-impl Estimator {
-    /// Parse `auto`, `embedded` or `doubling`.
-    pub fn parse(s: &str) -> Result<Self> {
-        match s.trim() {
-            "auto" => Ok(Estimator::Auto),
-            "embedded" => Ok(Estimator::Embedded),
-            "doubling" => Ok(Estimator::Doubling),
-            other => Err(Error::Unknown {
-                what: "error estimator",
-                name: other.to_string(),
-                valid: "auto, embedded, doubling".into(),
-            }),
-        }
-    }
-
-    /// Command-line spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Estimator::Auto => "auto",
-            Estimator::Embedded => "embedded",
-            Estimator::Doubling => "doubling",
-        }
-    }
-
-    /// The estimator `self` resolves to for `scheme` (never `Auto`), or an error if the scheme
-    /// has no embedded estimate and one was asked for.
-    pub fn resolve(self, scheme: SchemeName) -> Result<Estimator> {
-        let has = scheme.meta().embedded_estimate;
-        match self {
-            Estimator::Auto if has => Ok(Estimator::Embedded),
-            Estimator::Auto => Ok(Estimator::Doubling),
-            Estimator::Embedded if !has => Err(Error::invalid(
-                "estimator",
-                "embedded",
-                format!(
-                    "scheme `{scheme}` has no embedded error estimate ({} have one); use `doubling` or `auto`",
-                    SchemeName::EVERY.iter().filter(|s| s.meta().embedded_estimate).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
-                ),
-            )),
-            e => Ok(e),
-        }
-    }
-}
+pub use crate::scheme::doubling::Estimator;
 
 /// Settings of adaptive runs: the tolerance `tol` sets `atol = rtol = tol` on one block
 /// ([`ErrorNorm::tol`]; catalogue states are of order one).
@@ -350,39 +296,8 @@ pub(crate) fn dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
-/// Summary statistic of an ensemble: mean, sample standard deviation and standard error
-/// (the jet's ensembles, Tables 2 and 3).
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct MeanSd {
-    /// Mean.
-    pub mean: f64,
-    /// Sample standard deviation.
-    pub sd: f64,
-    /// Standard error of the mean.
-    pub se: f64,
-    /// Number of trajectories.
-    pub n: usize,
-}
-
-/// Mean ± standard deviation of `v`.
-pub fn mean_sd(v: &[f64]) -> MeanSd {
-    let n = v.len();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { f64::NAN };
-    MeanSd { mean, sd, se: sd / (n as f64).sqrt(), n }
-}
-
-/// Mean and standard error of the mean (the studies' error levels; [`mean_sd`] gives the SD
-/// too).
-pub(crate) fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    if v.len() < 2 {
-        return (mean, f64::NAN);
-    }
-    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
-}
+pub use crate::stats::{MeanSd, mean_sd};
+pub(crate) use crate::stats::mean_se;
 
 /// The default fine-reference scheme for a noise kind: the highest-order compatible one.
 pub fn default_reference(kind: crate::sde::NoiseKind) -> SchemeName {

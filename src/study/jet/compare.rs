@@ -21,10 +21,10 @@
 use rayon::prelude::*;
 
 use super::diagnose::{BeadModes, Guard, GuardConfig, stable_step};
-use super::model::JetModel;
-use super::run::{RunConfig, run_to_state, snapshot};
+use crate::jet::model::JetModel;
+use crate::jet::run::{RunConfig, run_to_state, snapshot};
 use crate::scheme::SchemeName;
-use super::scene::Scene;
+use crate::jet::scene::Scene;
 use crate::brownian::{BrownianTree, TreeSpec, rng::trajectory_key};
 use crate::control::ConstantStep;
 use crate::error::{Error, Result};

@@ -23,7 +23,7 @@
 //!
 //! **Event conventions.** Fixed steps release a bead at the step end that crosses `2 l_step`
 //! and locate collector contacts inside the step; adaptive steps locate both and cut the step
-//! there ([`super::run::JetAdaptive`]). Releasing at step ends is an `O(h)` error of the fixed
+//! there ([`crate::jet::run::JetAdaptive`]). Releasing at step ends is an `O(h)` error of the fixed
 //! step against the model, so it is part of the fixed runs' (and the reference's) error; an
 //! adaptive run measured against a fixed reference carries the reference's share of it
 //! (≈ 30·h_ref s in case II's `t_first`, from ~3 µs at 1e-7 s), which the reference check
@@ -59,9 +59,9 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use super::run::{self, JetAdaptive, JetPath, RunConfig, Stop};
+use crate::jet::run::{self, JetAdaptive, JetPath, RunConfig, Stop};
 use crate::scheme::SchemeName;
-use super::scene::Scene;
+use crate::jet::scene::Scene;
 use crate::error::{Error, Result};
 use crate::report::{self, CsvOut, num};
 use crate::study::Progress;

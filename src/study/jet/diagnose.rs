@@ -1,6 +1,6 @@
 //! Stability guard and divergence diagnosis for jet runs (methods.md §3.5).
 //!
-//! [`Guard`] is called after every step ([`super::run::run_guarded`]). A run is **stable**
+//! [`Guard`] is called after every step ([`crate::jet::run::run_guarded`]). A run is **stable**
 //! when its state stays finite and every free bead's energy per unit mass stays below
 //! `½ v_cap²`, counting both the kinetic part `½|v_k|²` and the elastic part
 //! `σ_k²/(2Gρ)` of its element, i.e. the *speed equivalent*
@@ -42,9 +42,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::model::{JetModel, TermMask};
-use super::params::{COULOMB_K, DragLaw};
-use super::scene::StressModel;
+use crate::jet::model::{JetModel, TermMask};
+use crate::jet::params::{COULOMB_K, DragLaw};
+use crate::jet::scene::StressModel;
 use crate::error::{Error, Result};
 use crate::scheme::SchemeName;
 
@@ -499,8 +499,8 @@ pub struct Outcome {
 /// Run `scheme` on `scene` (noise, events and everything else as the scene says) at `dt` to
 /// `until` under a [`Guard`] with speed cap `v_cap`; a panic is caught and reported as the
 /// status `panic`, so one bad case cannot hide the others.
-pub fn guarded(scene: &super::scene::Scene, scheme: SchemeName, dt: f64, until: f64, v_cap: f64) -> Outcome {
-    use super::run::{RunConfig, run_guarded};
+pub fn guarded(scene: &crate::jet::scene::Scene, scheme: SchemeName, dt: f64, until: f64, v_cap: f64) -> Outcome {
+    use crate::jet::run::{RunConfig, run_guarded};
     let start = std::time::Instant::now();
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let mut cfg = RunConfig::from_scene(scene, Some(&scheme.to_string()), Some(dt), Some(&until.to_string()), None)?;

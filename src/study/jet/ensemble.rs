@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
-use super::observables::Observations;
-use super::record::FirstHit;
-use super::run::{RunConfig, SERIES_HEADER, Stop, run_inner};
-use super::scene::Scene;
+use crate::jet::observables::Observations;
+use crate::jet::record::FirstHit;
+use crate::jet::run::{RunConfig, SERIES_HEADER, Stop, run_inner};
+use crate::jet::scene::Scene;
 use crate::error::{Error, Result};
 use crate::report::{CsvOut, num};
 use crate::study::mean_sd;
@@ -37,7 +37,7 @@ pub struct EnsembleResult {
 /// `out`. Each first hit is written to `first_hit.csv` the moment it happens, each
 /// trajectory's stationary means to `stationary_trajectories.csv` when it ends; then
 /// `summary.csv` has mean, SD and SE of every first-hit observable (the paper's Table 2) and,
-/// when present, of the stationary ones (Table 3; see [`super::observables`] for how the SD is
+/// when present, of the stationary ones (Table 3; see [`crate::jet::observables`] for how the SD is
 /// defined there). A scene with `[outputs.impacts]` gets every trajectory's collector
 /// contacts and removals in `OUT/impacts/trajectory_NNNN.csv` ([`impacts_path`]), a row per
 /// event as it happens.
@@ -71,7 +71,7 @@ pub fn series_path(out: &Path, i: u64) -> std::path::PathBuf {
 }
 
 /// The per-trajectory impacts file of trajectory `i` under an ensemble's output directory
-/// (written when the scene has `[outputs.impacts]`; [`super::observables`] has its columns).
+/// (written when the scene has `[outputs.impacts]`; [`crate::jet::observables`] has its columns).
 pub fn impacts_path(out: &Path, i: u64) -> std::path::PathBuf {
     out.join("impacts").join(format!("trajectory_{i:04}.csv"))
 }
