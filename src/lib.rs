@@ -25,6 +25,7 @@ pub mod control;
 pub mod error;
 pub mod jet;
 pub mod observe;
+pub mod output;
 pub mod plot;
 pub mod report;
 pub mod scheme;

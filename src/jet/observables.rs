@@ -80,7 +80,7 @@ use serde::Serialize;
 use super::model::JetModel;
 pub use super::outputs::{DensityTable, DepositionTable, FibreRadiusTable, ImpactsTable, OutputsTable, ProfilesTable, SnapshotsTable, StationaryTable};
 use crate::error::{Error, Result};
-use crate::report::{num, CsvOut};
+use crate::output::{num, CsvOut};
 
 type V3 = nalgebra::Vector3<f64>;
 

@@ -33,7 +33,7 @@ use super::model::JetModel;
 use super::observables::{Impacts, Late, OutputsTable};
 use crate::error::{Error, Result};
 use crate::observe::Observer;
-use crate::report::{CsvOut, num};
+use crate::output::{CsvOut, num};
 
 /// Time-series columns.
 pub const SERIES_HEADER: &[&str] = &[

@@ -63,7 +63,7 @@ use crate::jet::run::{self, JetAdaptive, JetPath, RunConfig, Stop};
 use crate::scheme::SchemeName;
 use crate::jet::scene::Scene;
 use crate::error::{Error, Result};
-use crate::report::{self, CsvOut, num};
+use crate::output::{self, CsvOut, num};
 use crate::study::Progress;
 
 /// Serialise a scheme by its full spelling ([`SchemeName`]'s `Display`).
@@ -330,7 +330,7 @@ pub fn prepare_scene(scene: &Scene, file: &str) -> Result<Scene> {
 /// CPU time of the calling thread in seconds; NaN if the clock fails (only the timing
 /// columns then lack a value).
 fn thread_cpu() -> f64 {
-    report::thread_cpu_seconds().unwrap_or(f64::NAN)
+    output::thread_cpu_seconds().unwrap_or(f64::NAN)
 }
 
 /// One job: a (scheme, stepping) on trajectory `path` of `seed`.

@@ -9,7 +9,7 @@ use crate::jet::record::FirstHit;
 use crate::jet::run::{RunConfig, SERIES_HEADER, Stop, run_inner};
 use crate::jet::scene::Scene;
 use crate::error::{Error, Result};
-use crate::report::{CsvOut, num};
+use crate::output::{CsvOut, num};
 use crate::study::mean_sd;
 
 /// Header of `first_hit.csv`.
