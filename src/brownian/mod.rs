@@ -24,12 +24,14 @@
 pub mod bridge;
 pub mod grid;
 pub mod prefetch;
+pub mod replay;
 pub mod rng;
 pub mod store;
 pub mod tree;
 
 pub use grid::GridPath;
 pub use prefetch::Prefetch;
+pub use replay::Replay;
 pub use store::BridgedTree;
 pub use tree::{BrownianTree, TreeSpec};
 

@@ -76,6 +76,29 @@ impl Progress {
     }
 }
 
+/// A probe of a scheme's one-step map `x ← Φ_h(x; ΔW, ΔZ)` with chosen increments, through the
+/// solve loop on a [`crate::brownian::Replay`] path: the stability and weak studies' exact
+/// probes (stratified increments, unit vectors, zeros). The loop's divergence bound is off
+/// (`inf`), as a direct step had none; a non-finite result or a Newton failure is an error.
+pub(crate) struct StepProbe {
+    path: crate::brownian::Replay,
+    ws: Workspace,
+}
+
+impl StepProbe {
+    /// For `model`'s dimensions.
+    pub(crate) fn new<M: Sde>(model: &M) -> Self {
+        StepProbe { path: crate::brownian::Replay::new(model.diffusion().noise_dim()), ws: Workspace::for_model(model) }
+    }
+
+    /// One step of `scheme` over `[0, h]` from `x` with increments `dw`, `dz`.
+    pub(crate) fn step<M: Sde>(&mut self, model: &M, scheme: &mut dyn Scheme<M>, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64]) -> Result<()> {
+        self.path.set(0.0, h, dw, dz);
+        let opts = SolveOptions { blowup: f64::INFINITY, max_steps: 1 };
+        solve(model, scheme, &mut self.path, &mut ConstantStep::new(h), &mut NoObserver, &mut self.ws, x, 0.0, h, opts).map(|_| ())
+    }
+}
+
 /// Noise keys of a model's Wiener components.
 pub(crate) fn noise_keys<M: Sde>(model: &M) -> Vec<u64> {
     (0..model.diffusion().noise_dim()).map(|j| model.noise_key(j)).collect()

@@ -217,18 +217,14 @@ pub fn unit_increments(samples: usize, seed: u64) -> Vec<(f64, f64, f64)> {
 /// for one step of `name` at `h = 1` from `X₀ = 1` on the scalar `model`.
 fn one_step_r2<M: Sde + 'static>(model: &M, name: SchemeName, incs: &[(f64, f64, f64)]) -> Result<(f64, f64)> {
     let mut s = scheme::build(model, name, "stability test equation")?;
-    let needs_dz = s.meta().needs_dz;
+    let mut probe = super::StepProbe::new(model);
     let (mut sum, mut var) = (0.0, 0.0);
     let mut x = [0.0];
     for pair in incs.chunks_exact(2) {
         let mut f = [0.0; 2];
         for (q, &(dw, dz, w)) in pair.iter().enumerate() {
             x[0] = 1.0;
-            let dz = [dz];
-            s.step(model, 0.0, 1.0, &mut x, &[dw], if needs_dz { &dz } else { &[] });
-            if let Some(e) = s.take_failure() {
-                return Err(e);
-            }
+            probe.step(model, s.as_mut(), 1.0, &mut x, &[dw], &[dz])?;
             f[q] = w * x[0] * x[0];
         }
         sum += f[0] + f[1];
@@ -440,10 +436,7 @@ pub fn ou_variance(cfg: &OuVarianceConfig, progress: &Progress) -> Result<Vec<Ou
             let r = {
                 let mut s = scheme::build(&model, name, "stiff-ou")?;
                 let mut y = [1.0];
-                s.step(&model, 0.0, h, &mut y, &[0.0], &[0.0]);
-                if let Some(e) = s.take_failure() {
-                    return Err(e);
-                }
+                super::StepProbe::new(&model).step(&model, s.as_mut(), h, &mut y, &[0.0], &[0.0])?;
                 y[0]
             };
             let analytic = ou_ratio(name, x);

@@ -287,16 +287,18 @@ pub fn exact_recursion<P: TestProblem>(problem: &P, name: SchemeName, steps: &[u
     for &n in steps {
         let h = t_end / n as f64;
         let mut sch = scheme::build(problem, name, info.name)?;
+        let mut probe = super::StepProbe::new(problem);
+        let mut step = |x: &mut [f64], dw: &[f64], dz: &[f64]| probe.step(problem, sch.as_mut(), h, x, dw, dz);
         let zw = vec![0.0; m];
         let mut x = vec![0.0; d];
         // c = step(0, 0, 0)
-        sch.step(problem, 0.0, h, &mut x, &zw, &zw);
+        step(&mut x, &zw, &zw)?;
         let c = x.clone();
         let mut r = vec![0.0; d * d];
         for j in 0..d {
             x.fill(0.0);
             x[j] = 1.0;
-            sch.step(problem, 0.0, h, &mut x, &zw, &zw);
+            step(&mut x, &zw, &zw)?;
             for i in 0..d {
                 r[i * d + j] = x[i] - c[i];
             }
@@ -309,12 +311,12 @@ pub fn exact_recursion<P: TestProblem>(problem: &P, name: SchemeName, steps: &[u
             e.fill(0.0);
             e[j] = 1.0;
             x.fill(0.0);
-            sch.step(problem, 0.0, h, &mut x, &e, &zw);
+            step(&mut x, &e, &zw)?;
             for i in 0..d {
                 sw[i * m + j] = x[i] - c[i];
             }
             x.fill(0.0);
-            sch.step(problem, 0.0, h, &mut x, &zw, &e);
+            step(&mut x, &zw, &e)?;
             for i in 0..d {
                 sz[i * m + j] = x[i] - c[i];
             }
