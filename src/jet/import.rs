@@ -1,6 +1,10 @@
 //! `jetsde import-jetspin`: JETSPIN input files (CGS-Gaussian units, JETSPIN's keyword
 //! format) converted into scene files (SI, [`super::scene`]).
 //!
+//! *Length*: about 1100 lines for one concern — JETSPIN's keyword table. The reader (words,
+//! Fortran numbers, prefixes) and each keyword's conversion, refusal or drop are kept in one
+//! file so that a keyword's whole treatment reads in one place, next to the list below.
+//!
 //! # Format read
 //! One directive per line, keywords of one or more words, case-insensitive, values in
 //! Fortran notation (`1.d-8`, `0.5d0`, `1.d+4`, `10000.d`). Blank lines, lines starting with
