@@ -158,7 +158,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         files: vec![path],
         extra: serde_json::json!({
             "stable": "finite state and max over beads and steps of v_eq = max(|v_k|, |sigma_k|/sqrt(G rho)) <= v_cap",
-            "h_stable_est": "largest h with spectral radius of the scheme's step on the per-bead linearised modes <= exp(h/T) (src/jet/diagnose.rs)",
+            "h_stable_est": "largest h with spectral radius of the scheme's step on the per-bead linearised modes <= exp(h/T) (src/study/jet/diagnose.rs)",
             "wall_s": "per run, two runs in parallel on a shared machine",
         }),
     })

@@ -1,4 +1,4 @@
-//! The extreme-case suite's guard and diagnosis (issue 4 item 5; `src/jet/diagnose.rs`), on
+//! The extreme-case suite's guard and diagnosis (issue 4 item 5; `src/study/jet/diagnose.rs`), on
 //! two scenes of `experiments/scenes/extreme/` for short windows (a few seconds in all). The
 //! whole suite is `cargo run --release --bin experiments -- --full --only extreme`.
 

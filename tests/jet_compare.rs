@@ -1,4 +1,4 @@
-//! The jet scheme comparison (`src/jet/compare.rs`) on a small instance (a few seconds): the
+//! The jet scheme comparison (`src/study/jet/compare.rs`) on a small instance (a few seconds): the
 //! stiff variant of case II (μ = 0.02 Pa s, τ = μ/G = 4e-6 s), 2 paths. The full study is
 //! `cargo run --release --bin experiments -- --full --only jet_compare` (experiments/README.md).
 
