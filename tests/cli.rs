@@ -86,6 +86,21 @@ fn bad_arguments_say_what_is_valid() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("strong"));
 }
 
+/// A run without end (`--until inf`, `nan`) or a non-finite `--print-every` is refused before
+/// it starts, naming the flag and what is valid (it used to run forever).
+#[test]
+fn endless_runs_are_refused() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/scenes/paper-case-2.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-endless-{}", std::process::id()));
+    for (flag, value) in [("--until", "inf"), ("--until", "NaN"), ("--until", "0"), ("--print-every", "inf"), ("--print-every", "0")] {
+        let out = jetsde().args(["run", scene, "--dt", "1e-6", flag, value, "--out"]).arg(&dir).output().unwrap();
+        assert!(!out.status.success(), "{flag} {value} was accepted");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(flag) && e.contains("finite"), "{flag} {value}: `{e}`");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn list_and_help() {
     let out = jetsde().arg("list").output().unwrap();

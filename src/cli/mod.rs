@@ -628,8 +628,8 @@ fn run_scene(
     let sc = Scene::load(scene)?;
     let mut cfg = run::RunConfig::from_scene(&sc, scheme, dt, until, seed)?;
     stepping.apply(&mut cfg)?;
-    if !(print_every > 0.0) {
-        return Err(Error::invalid("--print-every", print_every, "must be a positive time in seconds"));
+    if !(print_every > 0.0 && print_every.is_finite()) {
+        return Err(Error::invalid("--print-every", print_every, "must be a positive, finite time in seconds"));
     }
     cfg.print_every = print_every;
     make_dir(out)?;

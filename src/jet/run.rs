@@ -333,8 +333,9 @@ impl RunConfig {
         }
         let stop = match until {
             Some("first-hit") => Stop::FirstHit { max_time: 1.0 },
-            Some(s) => Stop::Time(s.parse::<f64>().ok().filter(|t| *t > 0.0).ok_or_else(|| {
-                Error::invalid("--until", s, "valid: first-hit, or a positive end time in seconds")
+            // `inf` and `nan` parse as floats: a run without end is refused, not started.
+            Some(s) => Stop::Time(s.parse::<f64>().ok().filter(|t| *t > 0.0 && t.is_finite()).ok_or_else(|| {
+                Error::invalid("--until", s, "valid: first-hit, or a positive, finite end time in seconds")
             })?),
             None => match run.map(|r| &r.until) {
                 Some(Until::Time(t)) => Stop::Time(*t),
