@@ -88,3 +88,19 @@ fn bootstrap_interval_brackets_the_fit() {
     let (lo, hi) = (f.boot_low.unwrap(), f.boot_high.unwrap());
     assert!(lo < f.order && f.order < hi && hi - lo < 0.5, "{f:?}");
 }
+
+/// An unreachable target with an `n_max` that is not `n_start·2^k` ends with the "no step
+/// meets it" error at the finest power of two below `n_max` (it used to restart the ladder from
+/// n = 1 without end).
+#[test]
+fn dt_with_an_off_ladder_n_max_ends() {
+    use jetsde::study::{DtConfig, dt::select};
+    let p = jetsde::catalogue::ou::Ou::standard();
+    let mut cfg = DtConfig::new(jetsde::scheme::SchemeName::Em, 1e-12);
+    cfg.paths = 20;
+    cfg.n_start = 8;
+    cfg.n_max = 300;
+    cfg.search_adaptive = false;
+    let e = select(&p, &cfg, &jetsde::study::Progress::hidden()).err().expect("1e-12 is unreachable at n ≤ 300").to_string();
+    assert!(e.contains("--tol") && e.contains("T/256"), "{e}");
+}

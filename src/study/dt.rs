@@ -543,7 +543,9 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
                 ),
             ));
         }
-        if finest >= cfg.n_max {
+        // The next octave beyond n_max ends the search too (an n_max that is not n_start·2^k
+        // left the extension empty, and the loop restarted from n = 1 without end).
+        if finest >= cfg.n_max || finest.saturating_mul(2) > cfg.n_max {
             let f = lv.last().expect("non-empty ladder");
             return Err(Error::invalid(
                 "--tol",
