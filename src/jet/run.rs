@@ -27,15 +27,6 @@ use crate::scheme::{self, Scheme, SchemeName};
 use crate::sde::{Diffusion, Sde};
 use crate::solve::{Resizable, SolveOptions, Workspace, solve_events};
 
-/// The scheme with the error estimate `est` (the scheme itself for `Embedded`, wrapped in step
-/// doubling for `Doubling`).
-fn build_estimating(scheme: SchemeName, model: &JetModel, est: crate::scheme::doubling::Estimator) -> Result<Box<dyn Scheme<JetModel>>> {
-    Ok(match est {
-        crate::scheme::doubling::Estimator::Doubling => scheme::build_doubled(model, scheme, &model.name)?,
-        _ => scheme::build(model, scheme, &model.name)?,
-    })
-}
-
 /// End condition.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Stop {
@@ -581,8 +572,8 @@ fn run_on_worker(
             let a = *a;
             let mut ctl = PiController::new(a.norm(&model)?, pi)?.with_relayout(move |d| a.norm_for(d / 7, atol));
             opts.max_steps = a.max_steps;
-            let mut sch = build_estimating(scheme, &model, est)?;
-            let rebuild = |m: &JetModel| build_estimating(scheme, m, est);
+            let mut sch = scheme::build_estimating(&model, scheme, &model.name, est)?;
+            let rebuild = |m: &JetModel| scheme::build_estimating(m, scheme, &m.name, est);
             let target = Resizable { model: &mut model, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
             let status = solve_events(target, &mut path, &mut ctl, &mut events, &mut rec, &mut ws, 0.0, end, opts);
             (status, Some((est, atol, h_max)))

@@ -204,7 +204,7 @@ impl Estimator {
                 "embedded",
                 format!(
                     "scheme `{scheme}` has no embedded error estimate ({} have one); use `doubling` or `auto`",
-                    SchemeName::EVERY.iter().filter(|s| s.meta().embedded_estimate).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                    SchemeName::names_where(|m| m.embedded_estimate).join(", ")
                 ),
             )),
             e => Ok(e),

@@ -244,6 +244,15 @@ impl SchemeName {
         SchemeName::BaoabJ,
     ];
 
+    /// The command-line names of the generic schemes whose metadata satisfies `keep`, each once
+    /// (the θ-schemes stand in [`SchemeName::EVERY`] twice), in registry order: what the
+    /// refusals and the unknown-name error list.
+    pub fn names_where(keep: impl Fn(&SchemeMeta) -> bool) -> Vec<&'static str> {
+        let mut v: Vec<&'static str> = Self::EVERY.iter().map(|n| n.meta()).filter(|m| keep(m)).map(|m| m.name).collect();
+        v.dedup();
+        v
+    }
+
     /// Family name on the command line, without θ (`theta-em` for every θ; the full
     /// spelling is [`Display`](std::fmt::Display)).
     pub fn as_str(self) -> &'static str {
@@ -279,8 +288,7 @@ impl SchemeName {
         };
         let base = if base == "heun" { "heun-weak2" } else { base };
         let unknown = || {
-            let mut names: Vec<&str> = Self::EVERY.iter().map(|n| n.as_str()).collect();
-            names.dedup();
+            let mut names = Self::names_where(|_| true);
             names.push("heun");
             let mut valid = names.join(", ");
             for r in own {
@@ -314,7 +322,9 @@ impl SchemeName {
         let theta = match (meta.param, param) {
             (None, None) => None,
             (None, Some(_)) => {
-                return Err(Error::invalid("scheme", s, "only schemes with a parameter (theta-em, theta-milstein, imex, imex-faer) take `:θ`"));
+                let mut with = Self::names_where(|m| m.param.is_some());
+                with.extend(own.iter().filter(|r| r.meta.param.is_some()).map(|r| r.meta.name));
+                return Err(Error::invalid("scheme", s, format!("only schemes with a parameter ({}) take `:θ`", with.join(", "))));
             }
             (Some(spec), None) => Some(Theta::new(spec.default)?),
             (Some(spec), Some(p)) => {
@@ -522,6 +532,17 @@ pub fn build_doubled<M: Sde + 'static>(model: &M, name: SchemeName, problem: &st
     Ok(Box::new(doubling::StepDoubling::new(model, build(model, name, problem)?)))
 }
 
+/// Build scheme `name` for `model` with the local error estimate `est` asks for: wrapped in
+/// step doubling for [`doubling::Estimator::Doubling`], the scheme itself (its embedded
+/// estimate, or none) otherwise. `est` is a resolved estimator
+/// ([`doubling::Estimator::resolve`]).
+pub fn build_estimating<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str, est: doubling::Estimator) -> Result<Box<dyn Scheme<M>>> {
+    match est {
+        doubling::Estimator::Doubling => build_doubled(model, name, problem),
+        _ => build(model, name, problem),
+    }
+}
+
 /// The error for a scheme that does not apply to a model's noise structure.
 pub fn incompatible(name: SchemeName, reason: &str) -> Error {
     Error::Incompatible {
@@ -563,8 +584,7 @@ fn not_generic(name: SchemeName) -> Error {
 /// The sentence refusing `name` on noise of kind `kind`, listing the generic schemes that do
 /// take it (from their metadata, so a new scheme appears without an edit here).
 fn wrong_noise(name: SchemeName, kind: NoiseKind, what: &str) -> Error {
-    let mut ok: Vec<&str> = SchemeName::EVERY.iter().filter(|n| n.meta().noise.contains(&kind)).map(|n| n.as_str()).collect();
-    ok.dedup();
+    let ok = SchemeName::names_where(|m| m.noise.contains(&kind));
     let needs: Vec<&str> = name.meta().noise.iter().filter(|k| **k != NoiseKind::None).map(|k| k.name()).collect();
     incompatible(name, &format!("it needs {} noise, and this model's noise is {what}; use {}", needs.join(" or "), ok.join(", ")))
 }

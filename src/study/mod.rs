@@ -193,10 +193,7 @@ impl<M: Sde + 'static> AdaptiveRunner<M> {
     /// Runner for scheme `name` at tolerance `tol`.
     pub fn new(model: &M, name: SchemeName, problem: &str, tol: f64, cfg: AdaptiveConfig) -> Result<Self> {
         let estimator = cfg.estimator.resolve(name)?;
-        let scheme = match estimator {
-            Estimator::Doubling => scheme::build_doubled(model, name, problem)?,
-            _ => scheme::build(model, name, problem)?,
-        };
+        let scheme = scheme::build_estimating(model, name, problem, estimator)?;
         let norm = ErrorNorm::tol(tol)?;
         norm.check_dim(model.dim())?;
         Ok(AdaptiveRunner {

@@ -333,7 +333,7 @@ pub struct Diagnosis {
 #[derive(Debug)]
 pub struct Guard {
     cfg: GuardConfig,
-    class: Option<StepClass>,
+    class: StepClass,
     dt: f64,
     steps: u64,
     snap: Vec<BeadModes>,
@@ -362,7 +362,7 @@ fn single(i: usize) -> TermMask {
 impl Guard {
     /// A guard for a run of `scheme` at step `dt`.
     pub fn new(scheme: SchemeName, dt: f64, cfg: GuardConfig) -> Self {
-        Guard { cfg, class: Some(scheme.step_class()), dt, steps: 0, snap: Vec::new(), snap_t: f64::NAN, snap_n: None, max_veq: 0.0, diagnosis: None }
+        Guard { cfg, class: scheme.step_class(), dt, steps: 0, snap: Vec::new(), snap_t: f64::NAN, snap_n: None, max_veq: 0.0, diagnosis: None }
     }
 
     /// The largest speed equivalent `v_eq` seen over the run (m/s).
@@ -381,11 +381,11 @@ impl Guard {
     }
 
     /// The stable-step estimate (s) from the newest healthy snapshot, capped at `h_max`, with
-    /// the limiting bead's id and its explicit stiff term and rate; `None` without a snapshot
-    /// or for a scheme without a [`StepClass`]. For a run that ended stable this says how
+    /// the limiting bead's id and its explicit stiff term and rate; `None` without a snapshot.
+    /// For a run that ended stable this says how
     /// conservative the estimate is.
     pub fn estimate(&self, h_max: f64) -> Option<(f64, Option<u64>, &'static str, f64)> {
-        let c = self.class?;
+        let c = self.class;
         self.snap_n?;
         let (h, i) = stable_step(&self.snap, c, self.cfg.window, h_max);
         let b = i.map(|i| self.snap[i]);
