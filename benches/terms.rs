@@ -49,8 +49,8 @@ fn fused(m: &JetModel, t: f64, x: &[f64], out: &mut [f64], len: &mut [f64], tan:
     let n = m.n();
     let (mat, d) = (&m.material, &m.derived);
     let air = m.air.expect("air");
-    let g = m.terms.gravity.expect("gravity");
-    let e0 = m.terms.field.expect("field");
+    let g = m.terms.gravity.expect("gravity").g;
+    let e0 = m.terms.field.expect("field").e0;
     let r0 = m.nozzle.position(t);
     let r = |k: usize| V3::new(x[3 * (k - 1)], x[3 * (k - 1) + 1], x[3 * (k - 1) + 2]);
     let v = |k: usize| V3::new(x[3 * n + 3 * (k - 1)], x[3 * n + 3 * (k - 1) + 1], x[3 * n + 3 * (k - 1) + 2]);

@@ -403,7 +403,7 @@ impl ImexTheta {
                 "must be in [0.5, 1]: IMEX-θ is A-stable on the stiff viscoelastic block only for θ ≥ ½ (methods.md §1.8), e.g. imex:0.5",
             ));
         }
-        if model.terms.viscoelastic == Some(StressModel::KelvinVoigt) {
+        if model.terms.stress_law() == Some(StressModel::KelvinVoigt) {
             return Err(Error::invalid(
                 "--scheme",
                 "imex",
@@ -461,7 +461,7 @@ impl ImexTheta {
         let n = self.n;
         let th = self.theta;
         let (g, tau) = (model.material.elastic_modulus, model.derived.tau);
-        let maxwell = model.terms.viscoelastic == Some(StressModel::Maxwell);
+        let maxwell = model.terms.stress_law() == Some(StressModel::Maxwell);
         let clip = model.tension_only();
         let beta = 1.0 / (1.0 + th * h / tau);
         let c = beta * th * th * h * h;
@@ -585,7 +585,7 @@ impl Scheme<JetModel> for ImexTheta {
                 x[iv] = vnew;
             }
         }
-        if model.terms.viscoelastic != Some(StressModel::Maxwell) {
+        if model.terms.stress_law() != Some(StressModel::Maxwell) {
             return;
         }
         let g = model.material.elastic_modulus;

@@ -112,9 +112,9 @@ impl LegacyJetspin {
             ym: vec![0.0; d],
             b: vec![0.0; d],
             srate: vec![0.0; model.n()],
-            kv: model.terms.viscoelastic == Some(StressModel::KelvinVoigt),
+            kv: model.terms.stress_law() == Some(StressModel::KelvinVoigt),
             shared: true,
-            mts: model.multiple_step.filter(|_| model.terms.coulomb).map(|p| MtsState::new(p, model.conventions.coulomb)),
+            mts: model.multiple_step.filter(|_| model.terms.coulomb.is_some()).map(|p| MtsState::new(p, model.conventions.coulomb)),
             b_for: None,
             noisy: false,
         }

@@ -60,14 +60,12 @@ impl JetModel {
         let n = self.n();
         // Sized by rebuild_noise; growing here is only a fallback (it would allocate).
         s.grow_segments(n + 2);
-        let m = &self.material;
-        let d = &self.derived;
         let r0 = self.nozzle.position(t);
         // Geometry of segments 1..=N (index k), computed once per evaluation for every term
         // that reads it; a scene with none of them (e.g. gravity and field only, or the
         // inverse-square Coulomb sum, which needs no radii) skips it.
         let geometry = self.needs_geometry();
-        let drag = self.terms.drag;
+        let drag = self.terms.drag.is_some();
         if geometry {
             // (Slices cut to their lengths first: no bounds checks in the loop.)
             let xr = &x[..3 * n];
@@ -98,61 +96,15 @@ impl JetModel {
         // The force terms this evaluation includes.
         let act = self.terms.masked(mask);
         // Curvature vectors at beads 1..N−1 (upstream point: pending bead, nozzle, or k−1).
-        if act.surface_tension || act.lift {
+        if act.surface_tension.is_some() || act.lift.is_some() {
             for k in 1..n {
                 let up = if k == 1 { pending_r.unwrap_or(r0) } else { Self::r(x, k - 1) };
                 s.kappa_c[k] = Self::curvature_vector(Self::r(x, k + 1), Self::r(x, k), up);
             }
         }
         // Coulomb: beads 1..N, the nozzle point, and the pending bead.
-        if act.coulomb {
-            let np = n + 1 + self.pending.is_some() as usize;
-            s.grow_coulomb(np);
-            // Upstream-first order (nozzle, pending, 1..N) so that min index = upstream member.
-            let put = |i: usize, p: V3, q: f64, a: f64, s: &mut Scratch| {
-                s.cx[i] = p.x;
-                s.cy[i] = p.y;
-                s.cz[i] = p.z;
-                s.cq[i] = q;
-                s.ca[i] = a;
-            };
-            put(0, r0, d.charge, m.nozzle_radius, s);
-            let off = if let Some(pr) = pending_r {
-                let dist = if n > 0 { (Self::r(x, 1) - r0).norm() } else { 0.0 };
-                put(1, pr, d.charge * self.charge_ramp(dist), m.nozzle_radius, s);
-                2
-            } else {
-                1
-            };
-            for k in 1..=n {
-                let q = if self.beads.frozen[k - 1] { 0.0 } else { self.beads.charge[k - 1] };
-                // JETSPIN uses a0 for the newest bead (and the one next to a pending bead).
-                // (Without the geometry pass the law is 1/R², which reads no radius.)
-                // √(A/π) = √A / √π.
-                let a = if k == 1 || !geometry { m.nozzle_radius } else { s.sarea[k] * (0.5 * std::f64::consts::FRAC_2_SQRT_PI) };
-                put(off + k - 1, Self::r(x, k), q, a, s);
-            }
-            let (cx, cy, cz, cq, ca) = (&s.cx[..np], &s.cy[..np], &s.cz[..np], &s.cq[..np], &s.ca[..np]);
-            let (fx, fy, fz) = (&mut s.fx[..np], &mut s.fy[..np], &mut s.fz[..np]);
-            // Threads from the symmetric kernel's SYM_SPLIT_MIN points on (coulomb.rs,
-            // "Threads"); bit-identical to the serial sum either way.
-            let par = np >= SYM_SPLIT_MIN;
-            let res = match mts {
-                Some((st, stage)) => st.forces(stage, t, Points { x: cx, y: cy, z: cz, q: cq, a: ca }, [fx, fy, fz], &self.coulomb, par),
-                None if par => self.coulomb.forces_par(cx, cy, cz, cq, ca, fx, fy, fz),
-                None => self.coulomb.forces(cx, cy, cz, cq, ca, fx, fy, fz),
-            };
-            if res.is_err() {
-                // Only a negative radius (an impossible geometry) is refused: poison the forces
-                // so the solve loop's finiteness check stops the run, naming the bead.
-                fx.fill(f64::NAN);
-            }
-            // Shift so that s.f*[k] is bead k's force.
-            for k in 1..=n {
-                s.fx[k - 1] = s.fx[off + k - 1];
-                s.fy[k - 1] = s.fy[off + k - 1];
-                s.fz[k - 1] = s.fz[off + k - 1];
-            }
+        if act.coulomb.is_some() {
+            self.coulomb_pass(t, x, r0, pending_r, geometry, s, mts);
         }
         if self.stretch.is_some() {
             return act; // prescribed motion, no forces (module docs)
@@ -167,32 +119,27 @@ impl JetModel {
         let (frozen, mass, charge) = (&self.beads.frozen[..n], &self.beads.mass[..n], &self.beads.charge[..n]);
         let (tan, area, sarea, kappa_c) = (&s.tan[..=n], &s.area[..=n], &s.sarea[..=n], &s.kappa_c[..=n]);
         // (The Coulomb buffers exist only with the Coulomb term.)
-        let (cfx, cfy, cfz) = if act.coulomb { (&s.fx[..n], &s.fy[..n], &s.fz[..n]) } else { (&[][..], &[][..], &[][..]) };
+        let (cfx, cfy, cfz) = if act.coulomb.is_some() { (&s.fx[..n], &s.fy[..n], &s.fz[..n]) } else { (&[][..], &[][..], &[][..]) };
         let fpos = &mut s.fpos[..=n];
         for k in 1..=n {
             if frozen[k - 1] {
                 continue;
             }
-            let mk = mass[k - 1];
-            let qk = charge[k - 1];
             let mut f = V3::zeros();
-            if let Some(g) = act.gravity {
-                f.x += mk * g;
+            if let Some(g) = &act.gravity {
+                g.add(&mut f, mass[k - 1]);
             }
-            if let Some(e0) = act.field {
-                f.x += qk * e0;
+            if let Some(e) = &act.field {
+                e.add(&mut f, charge[k - 1]);
             }
-            if act.coulomb {
-                f += V3::new(cfx[k - 1], cfy[k - 1], cfz[k - 1]) * COULOMB_K;
+            if let Some(c) = &act.coulomb {
+                c.add(&mut f, cfx, cfy, cfz, k);
             }
-            if act.viscoelastic.is_some() {
-                f -= tan[k] * (area[k] * sig(k));
-                if k < n {
-                    f += tan[k + 1] * (area[k + 1] * sig(k + 1));
-                }
+            if let Some(ve) = &act.viscoelastic {
+                ve.add(&mut f, tan, area, sig, k, n);
             }
-            if act.surface_tension && k < n {
-                f += kappa_c[k] * (m.surface_tension * Self::mean_area(sarea, k));
+            if let Some(st) = &act.surface_tension {
+                st.add(&mut f, kappa_c, sarea, k, n);
             }
             fpos[k] = f;
         }
@@ -202,12 +149,16 @@ impl JetModel {
     /// Whether a present term reads the geometry pass (lengths, tangents, radii).
     fn needs_geometry(&self) -> bool {
         let tm = &self.terms;
-        tm.viscoelastic.is_some() || tm.surface_tension || tm.drag || tm.lift || (tm.coulomb && self.coulomb.law() == CoulombLaw::Softened)
+        tm.viscoelastic.is_some()
+            || tm.surface_tension.is_some()
+            || tm.drag.is_some()
+            || tm.lift.is_some()
+            || (tm.coulomb.is_some() && self.coulomb.law() == CoulombLaw::Softened)
     }
 
     /// Mean cross-section `S_k = (√A_k + √A_{k+1})²/4` of bead `k < N`.
     #[inline]
-    fn mean_area(sarea: &[f64], k: usize) -> f64 {
+    pub(super) fn mean_area(sarea: &[f64], k: usize) -> f64 {
         let sm = sarea[k] + sarea[k + 1];
         0.25 * (sm * sm)
     }
@@ -217,52 +168,27 @@ impl JetModel {
     /// mass), the position rows and the stress rates.
     fn velocity_part(&self, t: f64, x: &[f64], out: &mut [f64], act: &Terms, s: &mut Scratch) {
         let n = self.n();
-        let m = &self.material;
-        let d = &self.derived;
         let r0 = self.nozzle.position(t);
         let v0 = self.nozzle.velocity(t);
-        // l̇ of segments 1..=N: only the stress rates read it.
-        let xv = &x[3 * n..6 * n];
         // v_k from the velocity block cut to its length (laid out as the positions).
+        let xv = &x[3 * n..6 * n];
         let vel = |k: usize| Self::r(xv, k);
+        // l̇ of segments 1..=N: only the stress rates read it.
         if self.terms.viscoelastic.is_some() {
-            let (ldot, tan) = (&mut s.ldot[..=n], &s.tan[..=n]);
-            for k in 1..=n {
-                let vp = if k == 1 { v0 } else { vel(k - 1) };
-                ldot[k] = (vel(k) - vp).dot(&tan[k]);
-            }
+            self.segment_rates(xv, v0, &s.tan[..=n], &mut s.ldot[..=n]);
         }
-        let (uflow, rho_a) = self.air.map_or((0.0, 0.0), |a| (a.velocity, a.density));
-        let lift_len = |k: usize| match self.conventions.lift_length {
-            LiftLength::Segment => s.len[k],
-            // JETSPIN v1.20: l_k → 1 cm (see LiftLength::LengthUnit).
-            LiftLength::LengthUnit => 0.01,
-        };
-        // Tangential air speed u per bead, then the drag's l^0.905 |u|^p = exp(0.905 ln l +
-        // p ln|u|) for all beads at once: `vmath`'s slice ln/exp run 4 lanes wide (the scalar
-        // C-library calls were ≈ 23 % of a multiple-time-stepping run; benches/README.md).
-        // u = 0 gives ln 0 = −∞ and exp(−∞) = 0, as powf(0, p) does; l > 0 for a live
-        // segment. Frozen beads get values too (their tangents are set), unread.
-        if act.drag || act.lift {
+        let uflow = self.air.map_or(0.0, |a| a.velocity);
+        // Tangential air speed u per bead, then the drag's l^0.905 |u|^p for all beads at
+        // once (Drag::magnitudes). Frozen beads get values too (their tangents are set),
+        // unread.
+        if act.drag.is_some() || act.lift.is_some() {
             let (du, tan) = (&mut s.du[..=n], &s.tan[..=n]);
             for k in 1..=n {
                 du[k] = (vel(k) - V3::new(uflow, 0.0, 0.0)).dot(&tan[k]);
             }
         }
-        if act.drag {
-            let p = match self.conventions.drag {
-                DragLaw::EvenLegacy => 1.19,
-                DragLaw::Odd => 0.19,
-            };
-            let dmag = &mut s.dmag[1..=n];
-            for (m, u) in dmag.iter_mut().zip(&s.du[1..=n]) {
-                *m = u.abs();
-            }
-            crate::vmath::ln_in_place(dmag);
-            for (m, ll) in dmag.iter_mut().zip(&s.lnlen[1..=n]) {
-                *m = 0.905 * ll + p * *m;
-            }
-            crate::vmath::exp_in_place(dmag);
+        if let Some(drag) = &act.drag {
+            drag.magnitudes(&mut s.dmag[1..=n], &s.du[1..=n], &s.lnlen[1..=n]);
         }
         // Rows by block, and every per-bead array cut to its length, so the loop below indexes
         // without bounds checks the compiler cannot remove.
@@ -271,6 +197,7 @@ impl JetModel {
         let xr = &x[..3 * n];
         let (frozen, mass) = (&self.beads.frozen[..n], &self.beads.mass[..n]);
         let (fpos, tan, du, dmag) = (&s.fpos[..=n], &s.tan[..=n], &s.du[..=n], &s.dmag[..=n]);
+        let (kappa_c, sarea, len) = (&s.kappa_c[..=n], &s.sarea[..=n], &s.len[..=n]);
         for k in 1..=n {
             let o = 3 * (k - 1);
             let vk = vel(k);
@@ -290,18 +217,11 @@ impl JetModel {
             }
             let mk = mass[k - 1];
             let mut f = fpos[k];
-            if act.drag || act.lift {
-                let u = du[k];
-                if act.drag {
-                    let mag = match self.conventions.drag {
-                        DragLaw::EvenLegacy => d.drag_coefficient * dmag[k],
-                        DragLaw::Odd => d.drag_coefficient * dmag[k] * u,
-                    };
-                    f -= tan[k] * mag;
-                }
-                if act.lift && k < n {
-                    f -= s.kappa_c[k] * (rho_a * Self::mean_area(&s.sarea, k) * lift_len(k) * u * u);
-                }
+            if let Some(drag) = &act.drag {
+                drag.add(&mut f, tan[k], dmag[k], du[k]);
+            }
+            if let Some(lift) = &act.lift {
+                lift.add(&mut f, kappa_c, sarea, len, du[k], k, n);
             }
             // One division per bead, not one per component (the divider is shared with sqrt
             // and is the scarce unit of this loop on Zen 1).
@@ -310,27 +230,10 @@ impl JetModel {
             out_s[k - 1] = 0.0;
         }
         // Stress rates after all accelerations: Kelvin–Voigt needs a_k and its upstream a_{k−1}
-        // of this evaluation (frozen beads have a = 0 in `out`, the nozzle its prescribed a).
-        let Some(law) = self.terms.viscoelastic else { return };
-        let a0 = self.nozzle.acceleration(t);
-        let itau = 1.0 / d.tau;
-        for k in 1..=n {
-            if self.beads.frozen[k - 1] {
-                continue;
-            }
-            let elastic = m.elastic_modulus * s.ldot[k] * s.ilen[k];
-            out[6 * n + k - 1] = match law {
-                StressModel::Maxwell => elastic - x[6 * n + k - 1] * itau,
-                StressModel::KelvinVoigt => {
-                    let acc = |j: usize| {
-                        let o = 3 * n + 3 * (j - 1);
-                        V3::new(out[o], out[o + 1], out[o + 2])
-                    };
-                    let up = if k == 1 { a0 } else { acc(k - 1) };
-                    // + sign: JETSPIN's code, not the manual's eq. 2.28 (model.md §4.6).
-                    elastic + m.viscosity * (acc(k) - up).dot(&s.tan[k]) / s.len[k]
-                }
-            };
+        // of this evaluation.
+        if let Some(ve) = &self.terms.viscoelastic {
+            let a0 = self.nozzle.acceleration(t);
+            ve.stress_rates(out, x, &self.beads.frozen[..n], &s.ldot[..=n], &s.ilen[..=n], &s.tan[..=n], &s.len[..=n], a0);
         }
     }
 }

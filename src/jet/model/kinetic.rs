@@ -78,7 +78,7 @@ impl KineticSplit for JetModel {
     fn advect(&self, t: f64, s: f64, x: &mut [f64]) {
         let n = self.n();
         let (g, tau) = (self.material.elastic_modulus, self.derived.tau);
-        let maxwell = self.terms.viscoelastic == Some(StressModel::Maxwell);
+        let maxwell = self.terms.stress_law() == Some(StressModel::Maxwell);
         let (p_old, p_new) = (self.nozzle.position(t), self.nozzle.position(t + s));
         if let Some(e) = self.stretch {
             let (ch, sh) = ((e * s).cosh(), (e * s).sinh());
@@ -138,7 +138,7 @@ impl KineticSplit for JetModel {
     }
 
     fn dissipate(&self, t: f64, s: f64, x: &mut [f64]) {
-        let (drag, lift) = (self.terms.drag, self.terms.lift);
+        let (drag, lift) = (self.terms.drag.is_some(), self.terms.lift.is_some());
         if self.stretch.is_some() || !(drag || lift) {
             return;
         }

@@ -10,7 +10,9 @@
 //! dimension `7N`. Every bead carries a permanent id, which keys its noise.
 //!
 //! # Terms
-//! Each present scene table adds one term; absent terms are never evaluated. Per free bead:
+//! Each present scene table adds one term ([`forces`]: one type per term, in its own file,
+//! and [`Terms`], one slot per term built from the scene); absent terms are never evaluated.
+//! Per free bead:
 //! gravity `m g x̂`; field `q (V₀/h) x̂`; Coulomb (direct sum over non-frozen beads, the
 //! nozzle point with charge `q*`, and the pending bead with its ramped charge);
 //! viscoelastic `−A_k σ_k t_k + A_{k+1} σ_{k+1} t_{k+1}` (`σ → max(σ, 0)` under tension-only);
@@ -45,10 +47,10 @@ use std::sync::Mutex;
 
 use nalgebra::Vector3;
 
-use super::coulomb::{Coulomb, Kernel, SYM_SPLIT_MIN};
-use super::mts::{MtsState, MultipleStep, Points, Stage};
+use super::coulomb::{Coulomb, Kernel};
+use super::mts::{MtsState, MultipleStep, Stage};
 use super::params::{
-    Air, COULOMB_K, Conventions, CoulombLaw, Derived, DragLaw, LiftLength, Material, NozzleVelocity, TensionOnly,
+    Air, Conventions, CoulombLaw, Derived, DragLaw, Material, NozzleVelocity, TensionOnly,
 };
 use super::scene::{Scene, StressModel};
 use crate::error::{Error, Result};
@@ -61,7 +63,11 @@ pub const LEGACY_NAME: &str = "legacy-jetspin";
 type V3 = Vector3<f64>;
 
 mod drift;
+pub mod forces;
 mod kinetic;
+
+pub use forces::Terms;
+pub(crate) use forces::TermMask;
 
 pub use kinetic::{drag_flow_speed, maxwell_exponential};
 
@@ -113,67 +119,6 @@ impl Nozzle {
     /// JETSPIN offset is constant); the upstream `a` of segment 1 in the Kelvin–Voigt `l̈`.
     pub fn acceleration(&self, t: f64) -> V3 {
         -self.position(t) * (self.omega * self.omega)
-    }
-}
-
-/// Which terms exist, with their constants (SI).
-#[derive(Debug, Clone)]
-pub struct Terms {
-    /// Gravity g along +x.
-    pub gravity: Option<f64>,
-    /// Field `E₀ = V₀/h` along +x.
-    pub field: Option<f64>,
-    /// Coulomb.
-    pub coulomb: bool,
-    /// Stress model, if the viscoelastic term exists.
-    pub viscoelastic: Option<StressModel>,
-    /// Surface tension.
-    pub surface_tension: bool,
-    /// Air drag.
-    pub drag: bool,
-    /// Lift.
-    pub lift: bool,
-    /// Noise intensity `D_v` (m² s⁻³).
-    pub noise: Option<f64>,
-}
-
-/// Which force terms a drift evaluation includes ([`JetModel::drift_with`]); a term the
-/// scene does not have stays absent whatever the mask says.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct TermMask {
-    pub gravity: bool,
-    pub field: bool,
-    pub coulomb: bool,
-    pub viscoelastic: bool,
-    pub surface_tension: bool,
-    pub drag: bool,
-    pub lift: bool,
-}
-
-impl TermMask {
-    /// Every term: the drift.
-    pub const ALL: TermMask =
-        TermMask { gravity: true, field: true, coulomb: true, viscoelastic: true, surface_tension: true, drag: true, lift: true };
-    /// The velocity-independent forces (BAOAB-J's B step, methods.md §1.11).
-    pub const CONSERVATIVE: TermMask = TermMask { drag: false, lift: false, ..TermMask::ALL };
-    /// The lift alone (inside BAOAB-J's D step).
-    pub const LIFT: TermMask =
-        TermMask { gravity: false, field: false, coulomb: false, viscoelastic: false, surface_tension: false, drag: false, lift: true };
-}
-
-impl Terms {
-    /// The terms that are both present and in `mask` (the noise is not a drift term: kept).
-    fn masked(&self, mask: TermMask) -> Terms {
-        Terms {
-            gravity: self.gravity.filter(|_| mask.gravity),
-            field: self.field.filter(|_| mask.field),
-            coulomb: self.coulomb && mask.coulomb,
-            viscoelastic: self.viscoelastic.filter(|_| mask.viscoelastic),
-            surface_tension: self.surface_tension && mask.surface_tension,
-            drag: self.drag && mask.drag,
-            lift: self.lift && mask.lift,
-            noise: self.noise,
-        }
     }
 }
 
@@ -341,16 +286,7 @@ impl JetModel {
                 (None, None) => unreachable!("validated by Scene::parse"),
             }),
         };
-        let terms = Terms {
-            gravity: f.gravity.as_ref().map(|g| g.g_m_s2),
-            field: f.field.as_ref().map(|e| e.potential_v / scene.spec.setup.collector_distance_m),
-            coulomb: f.coulomb.is_some(),
-            viscoelastic: f.viscoelastic.as_ref().map(|v| v.model),
-            surface_tension: f.surface_tension.is_some(),
-            drag: f.drag.is_some(),
-            lift: f.lift.is_some(),
-            noise,
-        };
+        let terms = Terms::from_scene(scene, &derived, noise);
         // Scene::parse checked these already; repeated for scenes edited in code.
         scene.check_combinations()?;
         let stretch = scene.spec.imposed_stretch.as_ref().map(|s| s.strain_rate_s);
@@ -372,7 +308,7 @@ impl JetModel {
         };
         let clip = match scene.conventions.tension_only {
             TensionOnly::Never => false,
-            TensionOnly::WithAir => terms.drag,
+            TensionOnly::WithAir => terms.drag.is_some(),
             TensionOnly::Always => true,
         };
         let law = scene.conventions.coulomb;
@@ -498,8 +434,8 @@ impl JetModel {
     /// Grow the scratch arrays to `n` beads plus the nozzle and a pending bead (never shrink:
     /// a later growth back would allocate inside a step).
     fn size_scratch(&mut self, n: usize) {
-        let kv = self.terms.viscoelastic == Some(StressModel::KelvinVoigt);
-        let coulomb = self.terms.coulomb;
+        let kv = self.terms.stress_law() == Some(StressModel::KelvinVoigt);
+        let coulomb = self.terms.coulomb.is_some();
         let s = self.scratch.get_mut().unwrap_or_else(|p| p.into_inner());
         s.grow_segments(n + 2);
         if coulomb {
@@ -511,7 +447,7 @@ impl JetModel {
             let b = self.kv_drift.get_mut().unwrap_or_else(|p| p.into_inner());
             grow_to(b, 7 * n, 0.0);
         }
-        if self.terms.lift {
+        if self.terms.lift.is_some() {
             grow_to(self.split.get_mut().unwrap_or_else(|p| p.into_inner()), 14 * n, 0.0);
         }
     }
@@ -632,7 +568,7 @@ impl JetModel {
     /// evaluation (Coulomb included). Zero without the viscoelastic term and for frozen beads.
     pub fn stress_rate(&self, t: f64, x: &[f64], out: &mut [f64]) {
         let n = self.n();
-        if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) {
+        if self.terms.stress_law() == Some(StressModel::KelvinVoigt) {
             let mut buf = self.kv_drift.lock().unwrap_or_else(|p| p.into_inner());
             grow_to(&mut buf, 7 * n, 0.0); // only grows if the bead set grew without rebuild_noise
             self.drift(t, x, &mut buf[..7 * n]);
@@ -684,7 +620,7 @@ impl Sde for JetModel {
         // Kelvin–Voigt's stress rate reads the accelerations, so there is neither a
         // velocity-independent B part nor an exponential A update for it: BAOAB-J is then
         // refused when it is built (Error::Incompatible).
-        if self.terms.viscoelastic == Some(StressModel::KelvinVoigt) { None } else { Some(self) }
+        if self.terms.stress_law() == Some(StressModel::KelvinVoigt) { None } else { Some(self) }
     }
 
     fn refuses(&self, scheme: &crate::sde::SchemeFacts<'_>) -> Option<String> {

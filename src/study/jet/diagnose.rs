@@ -42,7 +42,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::jet::model::{JetModel, TermMask};
+use crate::jet::model::{JetModel, TermMask, Terms};
 use crate::jet::params::{COULOMB_K, DragLaw};
 use crate::jet::scene::StressModel;
 use crate::error::{Error, Result};
@@ -101,7 +101,7 @@ impl BeadModes {
         let flow = Vector3::new(model.air.map_or(0.0, |a| a.velocity), 0.0, 0.0);
         let tm = &model.terms;
         let maxwell = tm.viscoelastic.is_some();
-        let inv_tau = if tm.viscoelastic == Some(StressModel::Maxwell) { m.elastic_modulus / m.viscosity } else { 0.0 };
+        let inv_tau = if tm.stress_law() == Some(StressModel::Maxwell) { m.elastic_modulus / m.viscosity } else { 0.0 };
         let seg = |k: usize| -> (f64, f64) {
             let rp = if k == 1 { r0 } else { JetModel::r(x, k - 1) };
             let l = (JetModel::r(x, k) - rp).norm();
@@ -122,10 +122,10 @@ impl BeadModes {
                 b.string2 = 2.0 * (a * sig(k) / l + next.map_or(0.0, |(l2, a2)| a2 * sig(k + 1) / l2)) / mk;
             }
             let q = model.beads.charge[k - 1];
-            if tm.coulomb && q != 0.0 {
+            if tm.coulomb.is_some() && q != 0.0 {
                 b.coulomb2 = 2.0 * COULOMB_K * q * q / (l * l * l * mk);
             }
-            if tm.drag {
+            if tm.drag.is_some() {
                 let rp = if k == 1 { r0 } else { JetModel::r(x, k - 1) };
                 let tk = (JetModel::r(x, k) - rp) / l;
                 let u = (JetModel::v(x, n, k) - flow).dot(&tk);
@@ -134,7 +134,7 @@ impl BeadModes {
                     b.drag = -1.19 * model.derived.drag_coefficient * l.powf(0.905) * u.abs().powf(0.19) / mk;
                 }
             }
-            if tm.surface_tension {
+            if tm.surface_tension.is_some() {
                 if let Some((l2, a2)) = next {
                     let s = 0.25 * (a.sqrt() + a2.sqrt()).powi(2);
                     b.surface2 = 8.0 * m.surface_tension * s / (l * l2.max(l) * mk);
@@ -343,21 +343,6 @@ pub struct Guard {
     diagnosis: Option<Diagnosis>,
 }
 
-const TERMS: [&str; 7] = ["gravity", "field", "coulomb", "viscoelastic", "surface tension", "drag", "lift"];
-
-fn single(i: usize) -> TermMask {
-    let mut m = TermMask { gravity: false, field: false, coulomb: false, viscoelastic: false, surface_tension: false, drag: false, lift: false };
-    match i {
-        0 => m.gravity = true,
-        1 => m.field = true,
-        2 => m.coulomb = true,
-        3 => m.viscoelastic = true,
-        4 => m.surface_tension = true,
-        5 => m.drag = true,
-        _ => m.lift = true,
-    }
-    m
-}
 
 impl Guard {
     /// A guard for a run of `scheme` at step `dt`.
@@ -449,8 +434,8 @@ impl Guard {
         let mut buf = vec![0.0; 7 * n];
         let mk = model.beads.mass[k - 1];
         let mut force = ("none", 0.0);
-        for (i, name) in TERMS.iter().enumerate() {
-            model.drift_with(t0, x0, &mut buf, single(i));
+        for (i, name) in Terms::NAMES.iter().enumerate() {
+            model.drift_with(t0, x0, &mut buf, TermMask::only(i));
             let o = 3 * n + 3 * (k - 1);
             let f = mk * (buf[o].powi(2) + buf[o + 1].powi(2) + buf[o + 2].powi(2)).sqrt();
             if f.is_finite() && f > force.1 || (!f.is_finite() && force.1.is_finite()) {
