@@ -12,9 +12,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use crate::study::Problem;
 use crate::error::{Error, Result};
-use crate::report::{self, CsvOut};
+use crate::report;
+use crate::report::convergence::{ConvergenceKind, ConvergencePlan, WorkPrecisionPlan};
 use crate::scheme::SchemeName;
-use crate::study::{self, Progress, StrongConfig, TimingConfig, WeakConfig};
+use crate::study::{self, Progress};
 
 use print::{list, print_fits, print_stationary, scene_show};
 
@@ -378,136 +379,37 @@ fn make_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
 }
 
-struct Setup {
-    problem: Box<dyn Problem>,
-    schemes: Vec<SchemeName>,
-    steps: Vec<u64>,
-}
-
-fn setup(c: &Common) -> Result<Setup> {
+/// The catalogue problem, schemes and steps of `c` (checked against each other by the study).
+fn setup(c: &Common) -> Result<(Box<dyn Problem>, Vec<SchemeName>, Vec<u64>)> {
     let problem = crate::study::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
-    if schemes.is_empty() {
-        return Err(Error::invalid("--schemes", "", "name at least one scheme"));
-    }
-    for &s in &schemes {
-        problem.check_scheme(s)?;
-    }
     let steps = c.steps.clone().unwrap_or_else(|| problem.info().default_steps.to_vec());
-    if steps.len() < 2 || steps.contains(&0) {
-        return Err(Error::invalid("--steps", format!("{steps:?}"), "give at least two positive step counts, e.g. 8,16,32,64"));
-    }
-    if c.paths() < 2 {
-        return Err(Error::invalid("--paths", c.paths(), "need at least 2"));
-    }
-    make_dir(&c.out)?;
-    Ok(Setup { problem, schemes, steps })
+    Ok((problem, schemes, steps))
 }
 
 /// `jetsde convergence`. Returns the fitted orders.
 fn convergence(a: &ConvArgs) -> Result<Vec<study::OrderFit>> {
-    let start = Instant::now();
-    let s = setup(&a.common)?;
-    let info = s.problem.info();
-    let out = &a.common.out;
-    let reference = a.reference.as_deref().map(SchemeName::parse).transpose()?;
-    let mut paths = a.common.paths();
-    if let Some(rel) = a.ci_rel {
-        if !(rel > 0.0 && rel < 1.0) {
-            return Err(Error::invalid("--ci-rel", rel, "must be in (0, 1), e.g. 0.05"));
-        }
-        paths = plan(&*s.problem, &s, a.common.seed, rel)?;
-        eprintln!("planned {paths} paths for a relative 95% half-width of {rel}");
-    }
-    let progress = Progress::bar(paths as u64, "");
-    let mut fits = Vec::new();
-    let mut conv = CsvOut::create(out.join("convergence.csv"), if a.kind == Kind::Strong { report::STRONG_HEADER } else { report::WEAK_HEADER })?;
-    let mut orders = CsvOut::create(out.join("orders.csv"), report::ORDERS_HEADER)?;
-    let mut diffs = if a.kind == Kind::Weak {
-        Some(CsvOut::create(out.join("weak_differences.csv"), report::DIFF_HEADER)?)
-    } else {
-        None
+    let (problem, schemes, steps) = setup(&a.common)?;
+    let plan = ConvergencePlan {
+        kind: match a.kind {
+            Kind::Strong => ConvergenceKind::Strong,
+            Kind::Weak => ConvergenceKind::Weak,
+        },
+        schemes,
+        steps,
+        paths: a.common.paths(),
+        seed: a.common.seed,
+        reference: a.reference.as_deref().map(SchemeName::parse).transpose()?,
+        ci_rel: a.ci_rel,
+        out: a.common.out.clone(),
     };
-    let mut strong_pts = Vec::new();
-    let mut weak_pts = Vec::new();
-    let mut extra = Vec::new();
-    // One study for all schemes: every scheme runs on the same paths and the fine reference
-    // is computed once per path. Results are written (and flushed) as soon as it returns.
-    match a.kind {
-        Kind::Strong => {
-            let mut cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), paths, a.common.seed);
-            cfg.reference_scheme = reference;
-            let st = s.problem.strong(&cfg, &progress)?;
-            report::strong_rows(&mut conv, &st.points)?;
-            report::order_rows(&mut orders, &st.fits)?;
-            extra.push(serde_json::json!({"reference": st.reference, "reference_check": st.reference_check}));
-            if let Some(rc) = &st.reference_check {
-                if !rc.passed {
-                    eprintln!(
-                        "warning: reference check failed: |ref(h) - ref(h/2)| = {:e} is not below a tenth of the smallest error {:e}; \
-                         use a finer reference (--reference) or coarser steps",
-                        rc.difference, rc.min_error
-                    );
-                }
-            }
-            strong_pts.extend(st.points);
-            fits.extend(st.fits);
-        }
-        Kind::Weak => {
-            let cfg = WeakConfig { schemes: s.schemes.clone(), steps: s.steps.clone(), paths, seed: a.common.seed };
-            let st = s.problem.weak(&cfg, &progress)?;
-            report::weak_rows(&mut conv, &st.points)?;
-            report::order_rows(&mut orders, &st.fits)?;
-            report::order_rows(&mut orders, &st.diff_fits)?;
-            if let Some(d) = diffs.as_mut() {
-                report::diff_rows(d, &st.diffs)?;
-            }
-            weak_pts.extend(st.points);
-            fits.extend(st.fits);
-            fits.extend(st.diff_fits);
-        }
-    }
-    progress.finish();
-    let title = format!("{} convergence: {}", if a.kind == Kind::Strong { "strong" } else { "weak" }, info.name);
-    match a.kind {
-        Kind::Strong => report::plot_strong(&out.join("convergence.svg"), &title, &strong_pts, &fits)?,
-        Kind::Weak => report::plot_weak(&out.join("convergence.svg"), &title, &weak_pts, &fits)?,
-    }
-    let meta = serde_json::json!({
-        "command": "convergence",
-        "kind": if a.kind == Kind::Strong { "strong" } else { "weak" },
-        "problem": info,
-        "schemes": s.schemes,
-        "steps": s.steps,
-        "paths": paths,
-        "seed": a.common.seed,
-        "reference": extra,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
-    print_fits(&info.name, &fits);
+    let fits = report::convergence::convergence(&*problem, &plan)?;
+    print_fits(&problem.info().name, &fits);
     Ok(fits)
 }
 
-/// Pilot run of 100 paths at the finest level to size the study.
-fn plan(problem: &dyn Problem, s: &Setup, seed: u64, rel: f64) -> Result<usize> {
-    let mut need = 2;
-    for &sch in &s.schemes {
-        let mut cfg = StrongConfig::new(vec![sch], s.steps.clone(), 100, seed);
-        cfg.bootstrap = 0;
-        cfg.reference_check_paths = 0;
-        let st = problem.strong(&cfg, &Progress::hidden())?;
-        let Some(p) = st.points.last() else { continue };
-        let sd = p.se * (p.paths as f64).sqrt();
-        need = need.max(study::plan_paths(sd, rel * p.error));
-    }
-    Ok(need)
-}
-
-
 /// `jetsde work-precision`.
 fn work_precision(a: &WpArgs) -> Result<()> {
-    let start = Instant::now();
     if let Some(scene) = &a.scene {
         if a.common.steps.is_some() {
             return Err(Error::invalid("--steps", "given", "with --scene give fixed steps in seconds with --dts"));
@@ -531,54 +433,21 @@ fn work_precision(a: &WpArgs) -> Result<()> {
             &c.out,
         );
     }
-    let s = setup(&a.common)?;
     if a.adaptive {
         return dt::adaptive_work_precision(&a.common, &a.tols, &a.estimator, a.timing_paths, a.repeats);
     }
-    let info = s.problem.info();
-    let out = &a.common.out;
-    if a.repeats == 0 || a.timing_paths == 0 {
-        return Err(Error::invalid("--repeats/--timing-paths", format!("{}/{}", a.repeats, a.timing_paths), "both must be at least 1"));
-    }
-    let timing_paths = a.timing_paths.min(a.common.paths());
-    let progress = Progress::bar(a.common.paths() as u64, "");
-    let mut wp = CsvOut::create(out.join("work_precision.csv"), report::WP_HEADER)?;
-    let mut all_t = Vec::new();
-    let cfg = StrongConfig::new(s.schemes.clone(), s.steps.clone(), a.common.paths(), a.common.seed);
-    let st = s.problem.strong(&cfg, &progress)?;
-    progress.finish();
-    // Timing after the error study, on the calling thread, one scheme at a time; each scheme's
-    // rows are written as soon as it is timed.
-    for &sch in &s.schemes {
-        eprintln!("timing {sch} ...");
-        let tc = TimingConfig {
-            schemes: vec![sch],
-            steps: s.steps.clone(),
-            paths: timing_paths,
-            seed: a.common.seed,
-            repeats: a.repeats,
-            warmup: 1,
-        };
-        let t = s.problem.time_runs(&tc)?;
-        report::wp_rows(&mut wp, &st.points, &t, timing_paths)?;
-        all_t.extend(t);
-    }
-    let all_pts = st.points;
-    report::plot_wp(&out.join("work_precision.svg"), &format!("work-precision: {}", info.name), &all_pts, &all_t)?;
-    let meta = serde_json::json!({
-        "command": "work-precision",
-        "problem": info,
-        "schemes": s.schemes,
-        "steps": s.steps,
-        "paths": a.common.paths(),
-        "timing_paths": timing_paths,
-        "repeats": a.repeats,
-        "seconds": "per path, single thread, median of the repeats after one warm-up",
-        "seed": a.common.seed,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
-    println!("{}: wrote {}", info.name, out.join("work_precision.csv").display());
+    let (problem, schemes, steps) = setup(&a.common)?;
+    let plan = WorkPrecisionPlan {
+        schemes,
+        steps,
+        paths: a.common.paths(),
+        seed: a.common.seed,
+        timing_paths: a.timing_paths,
+        repeats: a.repeats,
+        out: a.common.out.clone(),
+    };
+    report::convergence::work_precision(&*problem, &plan)?;
+    println!("{}: wrote {}", problem.info().name, plan.out.join("work_precision.csv").display());
     Ok(())
 }
 

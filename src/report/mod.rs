@@ -1,6 +1,7 @@
 //! Writing study results: CSV tables (written and flushed as each scheme finishes, so a
 //! failure later loses nothing already computed), `meta.json`, and the SVG figures.
 
+pub mod convergence;
 pub mod dt;
 pub mod stability;
 
