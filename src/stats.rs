@@ -1,7 +1,5 @@
 //! Summary statistics shared by the studies and the jet's ensembles: mean, sample standard
-//! deviation and standard error. (Two spellings of the same estimator remain, `mean_sd` and
-//! `mean_se`; they differ in the last bit — `powi(2)` against a product — and pinned outputs
-//! depend on each, so they are kept apart until the pins are retaken.)
+//! deviation and standard error, one estimator for the whole crate.
 
 /// Summary statistic of an ensemble: mean, sample standard deviation and standard error
 /// (the jet's ensembles, Tables 2 and 3).
@@ -17,22 +15,22 @@ pub struct MeanSd {
     pub n: usize,
 }
 
-/// Mean ± standard deviation of `v`.
+/// Mean `x̄ = Σx/n`, sample standard deviation `s = √(Σ(x − x̄)²/(n − 1))` and standard error
+/// `√(s²/n)` of `v` (`sd` and `se` NaN for fewer than two values). The one estimator of the
+/// crate: the studies' error levels ([`mean_se`]) and the jet's ensembles use it.
 pub fn mean_sd(v: &[f64]) -> MeanSd {
     let n = v.len();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { f64::NAN };
-    MeanSd { mean, sd, se: sd / (n as f64).sqrt(), n }
+    let nf = n as f64;
+    let mean = v.iter().sum::<f64>() / nf;
+    if n < 2 {
+        return MeanSd { mean, sd: f64::NAN, se: f64::NAN, n };
+    }
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (nf - 1.0);
+    MeanSd { mean, sd: var.sqrt(), se: (var / nf).sqrt(), n }
 }
 
-/// Mean and standard error of the mean (the studies' error levels; [`mean_sd`] gives the SD
-/// too).
+/// Mean and standard error of the mean of `v`, as [`mean_sd`] computes them.
 pub fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    if v.len() < 2 {
-        return (mean, f64::NAN);
-    }
-    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    let m = mean_sd(v);
+    (m.mean, m.se)
 }

@@ -6,6 +6,10 @@
 //! files — a different step, event order, rounding — changes its hash; a change that is meant
 //! to move them must say so and re-pin with that command.
 //!
+//! Re-pinned once on purpose: `late-ensemble/stationary.csv` and `summary.csv`, when the
+//! crate's two mean/SE functions became one (`stats::mean_sd`, SE `√(s²/n)` instead of
+//! `s/√n`): their `se` column moved in the last digit, every other byte of every file stayed.
+//!
 //! What is pinned: fixed-step case II to the first hit with `legacy-jetspin`, `sra3` and
 //! `imex` (`result.json`, `final.xyz`, `timeseries.csv`); a fixed-step run to 0.025 s with
 //! snapshots, impacts and the late observables; a two-trajectory ensemble to 0.03 s with its
@@ -122,9 +126,9 @@ const PINNED: &[(&str, u64)] = &[
     ("late-ensemble/profiles_radius.svg", 0x8ab9e0b09dc4c9e8),
     ("late-ensemble/series/trajectory_0000.csv", 0xd198cbb0634a4709),
     ("late-ensemble/series/trajectory_0001.csv", 0xf1bde759cc3bd1c7),
-    ("late-ensemble/stationary.csv", 0x7ea44768ad9b11cd),
+    ("late-ensemble/stationary.csv", 0x7cd4dd97e6454b45),
     ("late-ensemble/stationary_trajectories.csv", 0xd95e2e3be713eb6b),
-    ("late-ensemble/summary.csv", 0x99563e60b61ed3ab),
+    ("late-ensemble/summary.csv", 0xdc0b482e8b89735d),
     ("showcase/double-well/orders.csv", 0xb38dfc7b6ce3e2e6),
     ("showcase/gbm/orders.csv", 0x55ea2466d830f7e0),
     ("showcase/ou/orders.csv", 0x18aa7acb440b002a),
