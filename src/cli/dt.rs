@@ -141,18 +141,7 @@ pub(super) fn run(a: &DtArgs) -> Result<()> {
     make_dir(&a.out)?;
     let r = study::with_problem(name, Select(&cfg))??;
     crate::report::dt::dt(&a.out, &r)?;
-    let meta = serde_json::json!({
-        "command": "dt",
-        "problem": r.problem,
-        "config": r.config,
-        "reference": r.reference,
-        "reference_check": r.reference_check,
-        "notes": r.notes,
-        "criterion": "largest fixed h whose 95 % CI upper end of the error is <= target (every finer ladder level too); \
-                      adaptive: largest tolerance probed with the same property, on the same paths",
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(a.out.join("meta.json"), &meta)?;
+    report::dt::dt_meta(&a.out, &r, start.elapsed().as_secs_f64())?;
     println!(
         "{} {} ({} error of {}, target {:e}):",
         r.problem.name,
@@ -212,26 +201,7 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
     let r = study::with_problem(c.problem()?, Wp(&cfg))??;
     let out = &c.out;
     crate::report::dt::adaptive_wp(out, &r, &schemes, cfg.timing_paths)?;
-    let meta = serde_json::json!({
-        "command": "work-precision",
-        "adaptive": true,
-        "problem": r.problem,
-        "schemes": schemes,
-        "steps": steps,
-        "tols": tols,
-        "estimator": estimator,
-        "paths": c.paths(),
-        "timing_paths": cfg.timing_paths,
-        "repeats": repeats,
-        "seconds": "per path, single thread, median of the repeats after one warm-up",
-        "seed": c.seed,
-        "reference": r.reference,
-        "reference_check": r.reference_check,
-        "pi_controller": cfg.adaptive.pi,
-        "same_paths": "adaptive runs bridge inside the fixed runs' Brownian tree (same lattice values, exact bridge in between)",
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
+    report::dt::adaptive_wp_meta(out, &r, &cfg, estimator, start.elapsed().as_secs_f64())?;
     println!("{} (fixed and adaptive on the same paths):", r.problem.name);
     for p in &r.adaptive {
         println!(
@@ -391,23 +361,7 @@ fn scene_dt(a: &DtArgs, file: &Path) -> Result<()> {
     pb.finish();
     let r = r?;
     crate::report::dt::scene_dt(&a.out, &r)?;
-    let meta = serde_json::json!({
-        "command": "dt",
-        "scene": file.display().to_string(),
-        "scene_name": sc.spec.name,
-        "conventions": sc.conventions,
-        "config": r.config,
-        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths; abs_error in the observable's unit",
-        "interval": "Student t: mean ± t_{0.975, M-1} s/sqrt(M) over the M paths",
-        "reference": r.reference,
-        "verify_reference": r.verify_reference,
-        "outputs": "the scene's [outputs] are dropped (first-hit runs)",
-        "criterion": "largest ladder step whose 95 % CI upper end is <= the tolerance for every observable, every finer ladder step too; \
-                      adaptive: largest tolerance probed with the same property, on the same paths; verify: the same on independent paths",
-        "notes": r.notes,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(a.out.join("meta.json"), &meta)?;
+    report::dt::scene_dt_meta(&a.out, &r, &file.display().to_string(), &sc, start.elapsed().as_secs_f64())?;
     let tols = r.config.runs.targets.iter().map(|(o, t)| format!("{} {t:.1e}", o.name())).collect::<Vec<_>>().join(", ");
     println!("{} {} (relative strong error of first-hit observables; tolerance {tols}; {} paths):", sc.spec.name, scheme, r.config.runs.paths);
     println!("  reference: {}", r.reference.description);
@@ -508,19 +462,7 @@ pub(super) fn scene_work_precision(
     pb.finish();
     let r: JetWp = r?;
     crate::report::dt::scene_wp(out, &r, &schemes, !tols.is_empty(), &sc.spec.name)?;
-    let meta = serde_json::json!({
-        "command": "work-precision",
-        "scene": file.display().to_string(),
-        "scene_name": sc.spec.name,
-        "config": r.config,
-        "reference": r.reference,
-        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths, Student t 95 % interval",
-        "seconds": "CPU time of the worker thread per path (one timed run per path), median and IQR over the paths",
-        "same_paths": "every run of path p (fixed, adaptive, reference) draws from one exact Brownian tree",
-        "notes": r.notes,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
+    report::dt::scene_wp_meta(out, &r, &file.display().to_string(), &sc, start.elapsed().as_secs_f64())?;
     println!("{} (first-hit observables, {} paths, against {}):", sc.spec.name, cfg.runs.paths, r.reference.description);
     println!(
         "  reference check |q(h_ref) - q(h_ref/2)|/|q|: {}",

@@ -6,12 +6,13 @@
 use std::path::Path;
 
 use crate::error::Result;
-use crate::output::{CsvOut, num};
+use crate::jet::scene::Scene;
+use crate::output::{CsvOut, num, run_facts, write_json};
 use crate::plot::{self, LogLog, Series};
 use crate::scheme::SchemeName;
 use crate::study::DtResult;
 use crate::study::jet::dt::{self as jdt, JetDtResult, JetPoint, JetWp, Stepping};
-use crate::study::work_precision::AdaptiveWp;
+use crate::study::work_precision::{AdaptiveWp, AdaptiveWpConfig};
 
 /// Header of `dt.csv`.
 pub const DT_HEADER: &[&str] = &[
@@ -545,4 +546,83 @@ pub fn scene_wp(out: &Path, r: &JetWp, schemes: &[SchemeName], adaptive: bool, s
         )?;
     }
     Ok(())
+}
+
+/// `meta.json` of `jetsde dt --problem`: the study's configuration, reference, notes, the
+/// selection criterion, and the run's facts (`seconds` of wall time).
+pub fn dt_meta(out: &Path, r: &DtResult, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "dt",
+        "problem": r.problem,
+        "config": r.config,
+        "reference": r.reference,
+        "reference_check": r.reference_check,
+        "notes": r.notes,
+        "criterion": "largest fixed h whose 95 % CI upper end of the error is <= target (every finer ladder level too); \
+                      adaptive: largest tolerance probed with the same property, on the same paths",
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)
+}
+
+/// `meta.json` of `jetsde work-precision --adaptive` (`estimator` as the user named it).
+pub fn adaptive_wp_meta(out: &Path, r: &AdaptiveWp, cfg: &AdaptiveWpConfig, estimator: &str, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "work-precision",
+        "adaptive": true,
+        "problem": r.problem,
+        "schemes": cfg.schemes,
+        "steps": cfg.steps,
+        "tols": cfg.tols,
+        "estimator": estimator,
+        "paths": cfg.paths,
+        "timing_paths": cfg.timing_paths,
+        "repeats": cfg.repeats,
+        "seconds": "per path, single thread, median of the repeats after one warm-up",
+        "seed": cfg.seed,
+        "reference": r.reference,
+        "reference_check": r.reference_check,
+        "pi_controller": cfg.adaptive.pi,
+        "same_paths": "adaptive runs bridge inside the fixed runs' Brownian tree (same lattice values, exact bridge in between)",
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)
+}
+
+/// `meta.json` of `jetsde dt --scene` on the scene `sc` read from `file`.
+pub fn scene_dt_meta(out: &Path, r: &JetDtResult, file: &str, sc: &Scene, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "dt",
+        "scene": file,
+        "scene_name": sc.spec.name,
+        "conventions": sc.conventions,
+        "config": r.config,
+        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths; abs_error in the observable's unit",
+        "interval": "Student t: mean ± t_{0.975, M-1} s/sqrt(M) over the M paths",
+        "reference": r.reference,
+        "verify_reference": r.verify_reference,
+        "outputs": "the scene's [outputs] are dropped (first-hit runs)",
+        "criterion": "largest ladder step whose 95 % CI upper end is <= the tolerance for every observable, every finer ladder step too; \
+                      adaptive: largest tolerance probed with the same property, on the same paths; verify: the same on independent paths",
+        "notes": r.notes,
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)
+}
+
+/// `meta.json` of `jetsde work-precision --scene` on the scene `sc` read from `file`.
+pub fn scene_wp_meta(out: &Path, r: &JetWp, file: &str, sc: &Scene, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "work-precision",
+        "scene": file,
+        "scene_name": sc.spec.name,
+        "config": r.config,
+        "reference": r.reference,
+        "error": "relative: |q_h - q_ref| / |q_ref| per path, mean over paths, Student t 95 % interval",
+        "seconds": "CPU time of the worker thread per path (one timed run per path), median and IQR over the paths",
+        "same_paths": "every run of path p (fixed, adaptive, reference) draws from one exact Brownian tree",
+        "notes": r.notes,
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)
 }

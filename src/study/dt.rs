@@ -463,10 +463,11 @@ impl<'a, P: TestProblem> Session<'a, P> {
 }
 
 /// Index of the coarsest level from which every finer level meets the target (levels sorted
-/// by increasing step count), if any.
-fn first_safe(levels: &[DtLevel]) -> Option<usize> {
+/// coarse to fine), if any: a lucky coarse step with a failing finer one is not picked. The
+/// catalogue's and the jet's step selection both use it.
+pub(crate) fn first_safe<T>(levels: &[T], meets: impl Fn(&T) -> bool) -> Option<usize> {
     let mut k = levels.len();
-    while k > 0 && levels[k - 1].meets {
+    while k > 0 && meets(&levels[k - 1]) {
         k -= 1;
     }
     (k < levels.len()).then_some(k)
@@ -521,7 +522,7 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
             lv.push(l);
             progress.inc(1);
         }
-        let safe = first_safe(&lv);
+        let safe = first_safe(&lv, |l| l.meets);
         let finest = ladder.last().copied().unwrap_or(1);
         let check = s1.check;
         if let Some(k) = safe {
@@ -587,7 +588,7 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
                     l2.push(s2.fixed(n, 2)?);
                     progress.inc(1);
                 }
-                match first_safe(&l2) {
+                match first_safe(&l2, |l| l.meets) {
                     Some(j) => {
                         rec = l2[j].clone();
                         final_check = s2.check;

@@ -665,12 +665,7 @@ pub fn select(scene: &Scene, cfg: &JetDtConfig, out: &Path, progress: &Progress)
         let s = &res[nref + k * m..nref + (k + 1) * m];
         levels.push(point(runs, &cfg.scheme, Stepping::Fixed(h), 1, s, refs));
     }
-    // Coarsest level from which every finer level meets.
-    let mut k = levels.len();
-    while k > 0 && levels[k - 1].meets {
-        k -= 1;
-    }
-    let recommended = (k < levels.len()).then_some(k);
+    let recommended = crate::study::dt::first_safe(&levels, |l| l.meets);
 
     // 2. Adaptive tolerance on the same paths.
     let mut probes: Vec<JetPoint> = Vec::new();
