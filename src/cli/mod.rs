@@ -510,21 +510,7 @@ fn run_scene(
     let res = run::run(&sc, &cfg, Some(out), &|_t| pb.inc(1));
     pb.finish();
     let res = res?;
-    let meta = serde_json::json!({
-        "command": "run",
-        "scene": scene.display().to_string(),
-        "scene_name": sc.spec.name,
-        "conventions": sc.conventions,
-        "scheme": cfg.scheme.to_string(),
-        "dt": cfg.dt,
-        "seed": cfg.seed,
-        "path": cfg.path,
-        "adaptive": cfg.adaptive,
-        "nozzle_phase_rad": res.phase,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
-    report::write_json(out.join("result.json"), &serde_json::to_value(&res).expect("serialisable"))?;
+    report::jet::run_files(out, &scene.display().to_string(), &sc, &cfg, &res, start.elapsed().as_secs_f64())?;
     match &res.first_hit {
         Some(f) => println!(
             "{}: t_first = {:.6e} s, v_jet = {:.3} m/s, lambda = {:.4} m, tortuosity = {:.3}; {} steps",
@@ -568,21 +554,7 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     let res = crate::study::jet::ensemble::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
     pb.finish();
     let res = res?;
-    let meta = serde_json::json!({
-        "command": "ensemble",
-        "scene": scene.display().to_string(),
-        "conventions": sc.conventions,
-        "scheme": cfg.scheme.to_string(),
-        "dt": cfg.dt,
-        "seed": cfg.seed,
-        "until": until,
-        "path": cfg.path,
-        "adaptive": cfg.adaptive,
-        "trajectories": trajectories,
-        "series_print_every": series,
-        "run": report::run_facts(start.elapsed().as_secs_f64()),
-    });
-    report::write_json(out.join("meta.json"), &meta)?;
+    report::jet::ensemble_meta(out, &scene.display().to_string(), &sc, &cfg, until, trajectories, series, start.elapsed().as_secs_f64())?;
     let hits = &res.hits;
     let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
     let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));

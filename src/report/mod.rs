@@ -3,6 +3,7 @@
 
 pub mod convergence;
 pub mod dt;
+pub mod jet;
 pub mod stability;
 
 use std::path::Path;

@@ -1,0 +1,50 @@
+//! The files a jet run and a jet ensemble write when they end: `meta.json` (what ran) and,
+//! for a run, `result.json` (its result). The run's own outputs (series, snapshots, the late
+//! window) are written while it runs, by the run itself.
+
+use std::path::Path;
+
+use crate::error::Result;
+use crate::jet::run::{RunConfig, RunResult};
+use crate::jet::scene::Scene;
+use crate::output::{run_facts, write_json};
+
+/// `meta.json` and `result.json` of `jetsde run` on the scene `sc` read from `file`.
+pub fn run_files(out: &Path, file: &str, sc: &Scene, cfg: &RunConfig, res: &RunResult, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "run",
+        "scene": file,
+        "scene_name": sc.spec.name,
+        "conventions": sc.conventions,
+        "scheme": cfg.scheme.to_string(),
+        "dt": cfg.dt,
+        "seed": cfg.seed,
+        "path": cfg.path,
+        "adaptive": cfg.adaptive,
+        "nozzle_phase_rad": res.phase,
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)?;
+    write_json(out.join("result.json"), &serde_json::to_value(res).expect("a run result serialises"))
+}
+
+/// `meta.json` of `jetsde ensemble` (`until` as the user gave it; `series` the series
+/// interval, if series were written).
+#[allow(clippy::too_many_arguments)]
+pub fn ensemble_meta(out: &Path, file: &str, sc: &Scene, cfg: &RunConfig, until: &str, trajectories: u64, series: Option<f64>, seconds: f64) -> Result<()> {
+    let meta = serde_json::json!({
+        "command": "ensemble",
+        "scene": file,
+        "conventions": sc.conventions,
+        "scheme": cfg.scheme.to_string(),
+        "dt": cfg.dt,
+        "seed": cfg.seed,
+        "until": until,
+        "path": cfg.path,
+        "adaptive": cfg.adaptive,
+        "trajectories": trajectories,
+        "series_print_every": series,
+        "run": run_facts(seconds),
+    });
+    write_json(out.join("meta.json"), &meta)
+}
