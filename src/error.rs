@@ -32,14 +32,41 @@ pub enum Error {
     PathQuery { t0: f64, t1: f64, reason: String },
     /// The state became non-finite or exceeded the blow-up bound.
     #[error(
-        "solution diverged at t = {t:e} (step h = {h:e}): component {component} = {value:e}; \
+        "solution diverged at t = {t:e} (step {step}, h = {h:e}): component {component} = {value:e}; \
          reduce the step size or use a more stable scheme"
     )]
     Diverged {
+        /// End of the step that diverged.
         t: f64,
+        /// Its length.
         h: f64,
+        /// Its number among the accepted steps (1-based).
+        step: u64,
+        /// First offending component of the state.
         component: usize,
+        /// Its value (non-finite, or above the blow-up bound).
         value: f64,
+    },
+    /// A jet run's state became non-finite at a bead: [`Error::Diverged`] named by the bead's
+    /// permanent id and the block (`position`, `velocity`, `stress`), and, when diagnosed
+    /// (`study::jet::diagnose::diagnose_failure`, which `jetsde run` calls), the largest force
+    /// term at that bead in the last finite state and an estimated stable step.
+    #[error("{}", non_finite_message(*.t, *.h, *.step, *.bead, .block, *.value, .diagnosis))]
+    NonFinite {
+        /// End of the step that diverged (s).
+        t: f64,
+        /// Its length (s).
+        h: f64,
+        /// Its number among the accepted steps (1-based).
+        step: u64,
+        /// Permanent id of the bead.
+        bead: u64,
+        /// `position`, `velocity` or `stress`.
+        block: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The diagnosis, if one was made.
+        diagnosis: Option<FailureDiagnosis>,
     },
     /// The Newton iteration of a drift-implicit scheme did not converge within a step (no
     /// solution near the predictor, a singular `I − γJ`, or too few iterations). The state is
@@ -87,6 +114,31 @@ pub enum Error {
         line: Option<usize>,
         reason: String,
     },
+}
+
+/// Why a jet run's state became non-finite, from a guarded re-run of the same path
+/// (`study::jet::diagnose::diagnose_failure`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FailureDiagnosis {
+    /// The largest force term at the bead in the last finite state (the failing step's
+    /// start): `gravity`, `field`, `coulomb`, `viscoelastic`, `surface tension`, `drag`, `lift`.
+    pub term: &'static str,
+    /// Its magnitude (N).
+    pub force_n: f64,
+    /// The estimated stable step (s) of the scheme on the last healthy state; NaN if none
+    /// (the message then gives none).
+    pub stable_h: f64,
+}
+
+fn non_finite_message(t: f64, h: f64, step: u64, bead: u64, block: &str, value: f64, d: &Option<FailureDiagnosis>) -> String {
+    let mut m = format!("the jet's state became non-finite at t = {t:e} s (step {step}, h = {h:e} s): bead id {bead}, {block} = {value:e}");
+    if let Some(d) = d {
+        m += &format!("; largest force at that bead in the last finite state: {} ({:e} N)", d.term, d.force_n);
+        if d.stable_h.is_finite() && d.stable_h > 0.0 {
+            m += &format!("; estimated stable step {:e} s", d.stable_h);
+        }
+    }
+    m + "; reduce the step (--dt), or use a scheme with a larger stability region (e.g. imex, or --adaptive)"
 }
 
 fn at_line(line: &Option<usize>) -> String {

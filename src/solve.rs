@@ -483,7 +483,7 @@ fn integrate<M: Sde, E: Events<M>>(
             }
         }
         observer.step(model.get(), t, t_acc, &ws.x_prev, x.get())?;
-        check_finite(x.get(), t_acc, t_acc - t, opts.blowup)?;
+        check_finite(x.get(), t_acc, t_acc - t, stats.accepted + 1, opts.blowup)?;
         if !may_reject {
             controller.judge(t, tn, &[], x.get(), scheme.get().error_estimate());
         }
@@ -521,13 +521,15 @@ fn integrate<M: Sde, E: Events<M>>(
     Ok(stats)
 }
 
-/// [`Error::Diverged`] at the first component that is non-finite or above `blowup`.
+/// [`Error::Diverged`] at the first component that is non-finite or above `blowup`, in the
+/// accepted step number `step` (1-based).
 #[inline]
-fn check_finite(x: &[f64], t: f64, h: f64, blowup: f64) -> Result<()> {
+fn check_finite(x: &[f64], t: f64, h: f64, step: u64, blowup: f64) -> Result<()> {
     if let Some((i, &v)) = x.iter().enumerate().find(|(_, v)| !(v.abs() <= blowup)) {
         return Err(Error::Diverged {
             t,
             h,
+            step,
             component: i,
             value: v,
         });

@@ -146,3 +146,32 @@ fn list_names_the_jet_schemes() {
         assert!(text.split("Jet-only schemes").next().unwrap().contains(name), "{name} missing");
     }
 }
+
+/// A run whose state overflows (tests/jet_scenes/diverges.toml: τ = 1e-8 s under EM at
+/// h = 1e-6 s, no collector) stops non-zero with the typed divergence: the time, step, bead
+/// and block, the largest force at that bead and (when the last healthy state allows one) a
+/// stable step, in the message and in error.json; the series written so far stays, and no
+/// result.json claims a finished run (one from an earlier run into the directory is removed).
+#[test]
+fn a_divergence_is_named_diagnosed_and_keeps_what_was_written() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/jet_scenes/diverges.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-diverges-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("result.json"), "{}").unwrap(); // as if left by an earlier run
+    let out = jetsde().args(["run", scene, "--scheme", "em", "--dt", "1e-6", "--until", "0.01", "--out"]).arg(&dir).output().unwrap();
+    assert!(!out.status.success(), "the diverging run exited 0");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!e.contains("panicked"), "{e}");
+    for want in ["became non-finite", "step ", "bead id ", "largest force at that bead", "reduce the step (--dt)"] {
+        assert!(e.contains(want), "missing `{want}`: {e}");
+    }
+    assert!(!dir.join("result.json").exists(), "a failed run must not leave a result.json");
+    assert!(std::fs::read_to_string(dir.join("timeseries.csv")).unwrap().lines().count() > 1, "the series so far is kept");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("error.json")).unwrap()).unwrap();
+    assert_eq!(j["status"], "failed");
+    let nf = &j["non_finite"];
+    assert!(nf["step"].as_u64().unwrap() >= 1 && nf["t"].as_f64().unwrap() > 0.0, "{nf}");
+    let term = nf["diagnosis"]["term"].as_str().expect("diagnosed");
+    assert!(jetsde::jet::model::Terms::NAMES.contains(&term), "{term}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

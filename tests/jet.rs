@@ -507,3 +507,23 @@ fn noise_variance_does_not_depend_on_the_step() {
         assert!((var / want - 1.0).abs() < 0.08, "dt = {dt}: Var v = {var:e}, want {want:e}");
     }
 }
+
+/// A library caller can match the divergence: `run` returns `Error::NonFinite` with the
+/// time, the step number, the bead and the block, consistent with the step length; the
+/// diagnosis (`diagnose_failure`, a guarded re-run of the same path) names a force term of the
+/// model at that bead. (tests/jet_scenes/diverges.toml: τ = 1e-8 s under EM at h = 1e-6 s,
+/// h/τ = 100, no collector: the stress relaxation amplifies by ≈ 99 a step.)
+#[test]
+fn a_divergence_is_a_typed_error_with_its_bead_and_term() {
+    use jetsde::error::Error;
+    let sc = Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/jet_scenes/diverges.toml")).unwrap();
+    let c = cfg(SchemeName::Em, 1e-6, 0.01, 317);
+    let e = run::run(&sc, &c, None, &|_| {}).expect_err("the scene diverges");
+    let Error::NonFinite { t, h, step, bead, block, value, diagnosis: None } = e else { panic!("not an undiagnosed NonFinite: {e}") };
+    assert!(!value.is_finite() && ["position", "velocity", "stress"].contains(&block), "{block} = {value}");
+    assert!((t - step as f64 * h).abs() < 1e-9 * t, "t = {t:e} is not step {step} × h = {h:e}");
+    let e = jetsde::study::jet::diagnose::diagnose_failure(&sc, &c, Error::NonFinite { t, h, step, bead, block, value, diagnosis: None });
+    let Error::NonFinite { bead: b2, step: s2, diagnosis: Some(d), .. } = e else { panic!("not diagnosed: {e}") };
+    assert_eq!((b2, s2), (bead, step));
+    assert!(jetsde::jet::model::Terms::NAMES.contains(&d.term), "{}", d.term);
+}

@@ -502,6 +502,14 @@ fn run_scene(
     }
     cfg.print_every = print_every;
     make_dir(out)?;
+    // A finished run writes result.json, a failed one error.json: neither may be left over from
+    // an earlier run into the same directory.
+    for f in ["result.json", "error.json"] {
+        let p = out.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
     let end = match cfg.stop {
         run::Stop::FirstHit { max_time } => max_time,
         run::Stop::Time(t) => t,
@@ -509,7 +517,21 @@ fn run_scene(
     let pb = Progress::bar((end / print_every).round() as u64, format!("{} ({})", sc.spec.name, cfg.scheme));
     let res = run::run(&sc, &cfg, Some(out), &|_t| pb.inc(1));
     pb.finish();
-    let res = res?;
+    let res = match res {
+        Ok(r) => r,
+        Err(e) => {
+            // A divergence is diagnosed by a guarded re-run of the same path (the largest force
+            // at the bead, a stable step); what the run wrote stays, beside error.json.
+            let e = if matches!(e, Error::NonFinite { .. }) {
+                eprintln!("diagnosing the divergence (re-running the same path under the stability guard) ...");
+                crate::study::jet::diagnose::diagnose_failure(&sc, &cfg, e)
+            } else {
+                e
+            };
+            report::jet::error_file(out, &e)?;
+            return Err(e);
+        }
+    };
     report::jet::run_files(out, &scene.display().to_string(), &sc, &cfg, &res, start.elapsed().as_secs_f64())?;
     match &res.first_hit {
         Some(f) => println!(

@@ -624,15 +624,17 @@ fn run_on_worker(
     Ok((res, model, x))
 }
 
-/// A divergence of the state named by its bead and block (the model still has the bead set
-/// of the step that diverged: the check comes before the events).
+/// A divergence of the state as [`Error::NonFinite`], named by its bead and block (the
+/// model still has the bead set of the step that diverged: the check comes before the
+/// events). Undiagnosed: `study::jet::diagnose::diagnose_failure` adds the force term and a
+/// stable step.
 fn name_bead(model: &JetModel, e: Error) -> Error {
-    let Error::Diverged { t, h, component: i, value } = e else { return e };
+    let Error::Diverged { t, h, step, component: i, value } = e else { return e };
     let n = model.n();
     let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
     match model.beads.id.get(k) {
-        Some(id) => Error::invalid("run", format!("bead id {id} ({block})"), format!("{}", Error::Diverged { t, h, component: i, value })),
-        None => Error::Diverged { t, h, component: i, value },
+        Some(&bead) => Error::NonFinite { t, h, step, bead, block, value, diagnosis: None },
+        None => Error::Diverged { t, h, step, component: i, value },
     }
 }
 

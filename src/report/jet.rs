@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::jet::run::{RunConfig, RunResult};
 use crate::jet::scene::Scene;
 use crate::output::{run_facts, write_json};
@@ -47,4 +47,18 @@ pub fn ensemble_meta(out: &Path, file: &str, sc: &Scene, cfg: &RunConfig, until:
         "run": run_facts(seconds),
     });
     write_json(out.join("meta.json"), &meta)
+}
+
+/// `error.json` of a run that stopped with `e`: the message and, for a divergence, its
+/// fields (`t`, `h`, `step`, `bead`, `block`, `value` and the diagnosis), so that a script can
+/// tell a failed run from a finished one (which writes `result.json` instead).
+pub fn error_file(out: &Path, e: &Error) -> Result<()> {
+    let mut v = serde_json::json!({ "status": "failed", "message": e.to_string() });
+    if let Error::NonFinite { t, h, step, bead, block, value, diagnosis } = e {
+        v["non_finite"] = serde_json::json!({
+            "t": t, "h": h, "step": step, "bead": bead, "block": block,
+            "value": value.to_string(), "diagnosis": diagnosis,
+        });
+    }
+    write_json(out.join("error.json"), &v)
 }

@@ -57,13 +57,20 @@ pub struct GuardConfig {
     pub window: f64,
     /// Steps between healthy snapshots.
     pub snapshot_every: u64,
+    /// Diagnose this bead (permanent id) when the state turns non-finite, if it exists then,
+    /// instead of the first non-finite bead upstream-first ([`diagnose_failure`] names the
+    /// bead the solve loop found).
+    pub focus: Option<u64>,
+    /// Healthy snapshots (the stable-step estimate's states) are taken only where every bead's
+    /// speed equivalent is at most this (m/s); `None`: a tenth of `v_cap`.
+    pub healthy_v: Option<f64>,
 }
 
 impl Default for GuardConfig {
     /// `v_cap = 1000 m/s`: 50× the paper jet's ~20 m/s and 10× the strongest counterflow of the
     /// extreme suite; the field's work over the whole gap gives only `√(2 ρ_q V₀/ρ) ≈ 18 m/s`.
     fn default() -> Self {
-        GuardConfig { v_cap: 1000.0, window: 1e-3, snapshot_every: 20 }
+        GuardConfig { v_cap: 1000.0, window: 1e-3, snapshot_every: 20, focus: None, healthy_v: None }
     }
 }
 
@@ -405,14 +412,15 @@ impl Guard {
         self.max_veq = self.max_veq.max(worst.0);
         if nonfinite.is_none() && worst.0 <= self.cfg.v_cap {
             let fresh = self.snap_n != Some(n) || self.steps % self.cfg.snapshot_every.max(1) == 0;
-            if fresh && worst.0 <= 0.1 * self.cfg.v_cap {
+            if fresh && worst.0 <= self.cfg.healthy_v.unwrap_or(0.1 * self.cfg.v_cap) {
                 BeadModes::collect(model, t1, x1, &mut self.snap);
                 self.snap_t = t1;
                 self.snap_n = Some(n);
             }
             return Ok(());
         }
-        let k = worst.1;
+        let focus = self.cfg.focus.filter(|_| nonfinite.is_some()).and_then(|id| model.beads.id.iter().position(|&b| b == id));
+        let k = focus.map_or(worst.1, |i| i + 1);
         let reason = match nonfinite {
             Some(i) if i < 3 * n => "non-finite position",
             Some(i) if i < 6 * n => "non-finite velocity",
@@ -526,6 +534,34 @@ pub fn guarded(scene: &crate::jet::scene::Scene, scheme: SchemeName, dt: f64, un
     }
     o.wall = start.elapsed().as_secs_f64();
     o
+}
+
+/// Add the diagnosis to an undiagnosed [`Error::NonFinite`] of the run `cfg` on `scene`:
+/// the run is repeated to the failing step under a [`Guard`] (same scheme, step, seed and
+/// Brownian path, so the same states; the guard sees each step's start), which names the
+/// largest force term at the bead in the last finite state and estimates a stable step from
+/// the last healthy snapshot. Any other error, or a re-run that does not fail the same way,
+/// is returned unchanged. Costs one more run up to the failure.
+pub fn diagnose_failure(scene: &crate::jet::scene::Scene, cfg: &crate::jet::run::RunConfig, e: Error) -> Error {
+    use crate::jet::run::{Stop, run_guarded};
+    let Error::NonFinite { t, h, step, bead, block, value, diagnosis: None } = e else { return e };
+    let mut c = cfg.clone();
+    c.stop = Stop::Time(t);
+    c.series_file = None;
+    c.impacts_file = None;
+    // Stop only where the run failed (no speed cap), but estimate the stable step from states
+    // as healthy as the extreme suite's (its default cap's tenth).
+    let healthy_v = Some(0.1 * GuardConfig::default().v_cap);
+    let gc = GuardConfig { v_cap: f64::INFINITY, window: t, focus: Some(bead), healthy_v, ..GuardConfig::default() };
+    let mut guard = Guard::new(cfg.scheme, cfg.dt, gc);
+    let rerun = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_guarded(scene, &c, &mut |m, t0, t1, x0, x1| guard.check(m, t0, t1, x0, x1))));
+    let diagnosis = match (rerun, guard.diagnosis()) {
+        (Ok(Err(_)), Some(d)) if d.bead_id == bead => {
+            Some(crate::error::FailureDiagnosis { term: d.force_term, force_n: d.force_n, stable_h: d.h_stable })
+        }
+        _ => None,
+    };
+    Error::NonFinite { t, h, step, bead, block, value, diagnosis }
 }
 
 #[cfg(test)]
