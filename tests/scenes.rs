@@ -72,7 +72,9 @@ fn bad_scenes_fail_with_their_pinned_message() {
         assert!(err.contains(&p.display().to_string()), "the message names the file: {err}");
         n += 1;
     }
-    assert!(n >= 9);
+    // The corpus as committed (issue 17 asks for the cases to be counted): a guard against
+    // files lost or a directory moved.
+    assert!(n >= 85, "only {n} bad scenes");
 }
 
 /// Kelvin–Voigt is refused only together with noise (model.md §4.6; the reason is in

@@ -62,6 +62,19 @@ use crate::error::{Error, Result};
 /// Scene file format version understood by this build.
 pub const SCENE_VERSION: u32 = 1;
 
+/// Most segments `h / l_step` between nozzle and collector a scene may have (the paper's
+/// scenes have 800).
+pub const MAX_SEGMENTS: f64 = 1e7;
+
+/// The largest char boundary of `text` at or below `i` (a span may end inside a character).
+fn floor_char_boundary(text: &str, i: usize) -> usize {
+    let mut i = i.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
 /// The `[jet]` table.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -399,14 +412,26 @@ impl Scene {
             file: file.to_string(),
             // Line, column and the text there: serde's messages ("missing field `x`") do not
             // say in which table, the span does.
+            // The source line is quoted too: a syntax error's span is often empty or one
+            // token, and only the line shows which key it belongs to.
             key: e
                 .span()
                 .map(|s| {
-                    let start = s.start.min(text.len());
+                    let start = floor_char_boundary(text, s.start);
+                    let end = floor_char_boundary(text, s.end.max(start));
+                    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
                     let line = text[..start].matches('\n').count() + 1;
-                    let col = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
-                    let at = text[start..s.end.min(text.len())].lines().next().unwrap_or("").trim();
-                    format!("line {line}, column {col} (`{at}`)")
+                    let col = text[line_start..start].chars().count() + 1;
+                    let source = text[line_start..].lines().next().unwrap_or("").trim();
+                    let at = text[start..end].lines().next().unwrap_or("").trim();
+                    // A span from 0 that is empty or runs over lines is the document as a
+                    // whole (a missing top-level key), not its first line, maybe a comment.
+                    let whole = start == 0 && (end == 0 || text[..end].contains('\n'));
+                    match (source.is_empty() || whole, at.is_empty() || at == source) {
+                        (true, _) => format!("line {line}, column {col}"),
+                        (false, true) => format!("line {line}, column {col} (`{source}`)"),
+                        (false, false) => format!("line {line}, column {col} (`{at}` in `{source}`)"),
+                    }
                 })
                 .unwrap_or_else(|| "parse".into()),
             reason: e.message().to_string(),
@@ -437,7 +462,7 @@ impl Scene {
             if v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be finite")) }
         };
         let nonneg = |key: &str, v: f64| -> Result<()> {
-            if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be zero or positive")) }
+            if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(err(key, v.to_string(), "must be zero or a positive finite number")) }
         };
         let j = &spec.jet;
         positive("jet.nozzle_radius_m", j.nozzle_radius_m)?;
@@ -458,7 +483,25 @@ impl Scene {
         }
         positive("setup.collector_distance_m", spec.setup.collector_distance_m)?;
         if spec.setup.collector_distance_m <= 2.0 * j.segment_length_m {
-            return Err(err("setup.collector_distance_m", spec.setup.collector_distance_m.to_string(), "must exceed two segment lengths"));
+            return Err(err(
+                "setup.collector_distance_m",
+                spec.setup.collector_distance_m.to_string(),
+                &format!("must exceed two segment lengths, 2 × jet.segment_length_m = {} m", 2.0 * j.segment_length_m),
+            ));
+        }
+        // A jet reaching the collector has at least h/l_step beads: beyond MAX_SEGMENTS the
+        // run would not end in any useful time (the Coulomb sum alone is O(n²) per step).
+        let segments = spec.setup.collector_distance_m / j.segment_length_m;
+        if segments > MAX_SEGMENTS {
+            return Err(err(
+                "jet.segment_length_m",
+                j.segment_length_m.to_string(),
+                &format!(
+                    "gives {segments:.3e} segments over setup.collector_distance_m = {} m, so a jet that reaches the collector has as many beads; \
+                     at most {MAX_SEGMENTS:.0e} (use a longer segment or a shorter distance)",
+                    spec.setup.collector_distance_m
+                ),
+            ));
         }
         if let Some(a) = &spec.air {
             nonneg("air.density_kg_m3", a.density_kg_m3)?;
@@ -554,8 +597,34 @@ impl Scene {
                 Until::Keyword(k) => return Err(err("run.until", format!("\"{k}\""), "valid: \"first-hit\" or an end time in seconds")),
                 Until::Time(t) => positive("run.until", *t)?,
             }
+            // Checked here so that a typo fails on load, naming the file and key, not at the
+            // first run (or never, when --scheme overrides it).
+            if let Some(name) = &r.scheme {
+                super::schemes::parse(name).map_err(|e| err("run.scheme", format!("\"{name}\""), &e.to_string()))?;
+            }
         }
         check_combinations(&spec, j.nozzle_velocity_m_s, file)?;
+        let tables = [
+            spec.forces.gravity.is_some(),
+            spec.forces.field.is_some(),
+            spec.forces.coulomb.is_some(),
+            spec.forces.viscoelastic.is_some(),
+            spec.forces.surface_tension.is_some(),
+            spec.forces.drag.is_some(),
+            spec.forces.lift.is_some(),
+            spec.forces.noise.is_some(),
+        ];
+        if !tables.contains(&true) {
+            // A jet without any force only drifts at the nozzle velocity: a forgotten table,
+            // never the intended model. Checked after the combinations, whose messages are
+            // more specific (an imposed stretch without its [forces.viscoelastic]).
+            return Err(err(
+                "forces",
+                "absent".into(),
+                "a scene needs at least one force table: [forces.gravity], [forces.field], [forces.coulomb], [forces.viscoelastic], \
+                 [forces.surface_tension], [forces.drag], [forces.lift] or [forces.noise]",
+            ));
+        }
         let material = Material {
             nozzle_radius: j.nozzle_radius_m,
             segment_length: j.segment_length_m,
