@@ -152,6 +152,11 @@ impl Num {
     /// Parse `[+-]digits[.digits][(e|d)[[+-]digits]]`; `10000.d` (no exponent digits) is
     /// accepted, as JETSPIN does.
     fn parse(tok: &str) -> Option<Num> {
+        Self::parse_any(tok).filter(|n| n.value().is_finite())
+    }
+
+    /// [`Num::parse`] without the finiteness check (to tell `1.d999` from `1.x-8`).
+    fn parse_any(tok: &str) -> Option<Num> {
         let (sign, body) = match tok.as_bytes().first()? {
             b'+' => ("", &tok[1..]),
             b'-' => ("-", &tok[1..]),
@@ -184,8 +189,7 @@ impl Num {
         if mant.ends_with('.') {
             m.push('0');
         }
-        let n = Num { mantissa: m, exponent };
-        n.value().is_finite().then_some(n)
+        Some(Num { mantissa: m, exponent })
     }
 
     /// The value × 10^k, correctly rounded from the decimal as written.
@@ -349,17 +353,22 @@ impl Input {
 
     fn real(&self, l: &Line, kw: &str, v: &[&str]) -> Result<At<Num>> {
         match v {
-            [] => Err(self.err(l.no, format!("`{kw}`: missing value"))),
-            [t] => Num::parse(t).map(|n| l.at(n)).ok_or_else(|| {
-                self.err(l.no, format!("`{kw}`: value `{}` is not a number (Fortran reals such as 1.d-8 or 0.5d0 are accepted)", l.raw_of(v)))
-            }),
+            [] => Err(self.err(l.no, format!("`{kw}`: missing value; expected a number (Fortran reals such as 1.d-8 or 0.5d0 are accepted)"))),
+            [t] => match Num::parse_any(t) {
+                Some(n) if n.value().is_finite() => Ok(l.at(n)),
+                Some(_) => Err(self.err(l.no, format!("`{kw}`: value `{}` is out of range: valid magnitudes are below 1.8d308", l.raw_of(v)))),
+                None => Err(self.err(
+                    l.no,
+                    format!("`{kw}`: value `{}` is not a number (Fortran reals such as 1.d-8 or 0.5d0 are accepted)", l.raw_of(v)),
+                )),
+            },
             [_, rest @ ..] => Err(self.err(l.no, format!("`{kw}`: unexpected `{}` after the value", l.raw_of(rest)))),
         }
     }
 
     fn int(&self, l: &Line, kw: &str, v: &[&str]) -> Result<At<i64>> {
         match v {
-            [] => Err(self.err(l.no, format!("`{kw}`: missing value"))),
+            [] => Err(self.err(l.no, format!("`{kw}`: missing value; expected an integer"))),
             [t] => t.parse::<i64>().ok().map(|n| l.at(n)).ok_or_else(|| {
                 self.err(l.no, format!("`{kw}`: value `{}` is not an integer", l.raw_of(v)))
             }),
@@ -639,6 +648,18 @@ impl<'a> Converter<'a> {
         let a0 = self.required(&inp.nozzle_cross, "nozzle cross")?;
         if len.v.value() < a0.v.value() {
             return Err(self.err(Some(len.line), "`initial length` is below `nozzle cross`; JETSPIN refuses l_step < a0"));
+        }
+        // Scenes need h > 2 l_step (checked again by the scene); said here in the input's terms.
+        let h = self.required(&inp.collector_distance, "collector distance")?;
+        if !(h.v.value() > 2.0 * len.v.value()) {
+            return Err(self.err(
+                Some(h.line),
+                format!(
+                    "`collector distance`: value {}: must exceed two `initial length`s, 2 × {} cm",
+                    h.v.value(),
+                    len.v.value()
+                ),
+            ));
         }
         Ok(())
     }
