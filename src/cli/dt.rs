@@ -279,7 +279,7 @@ pub(super) struct JetStepArgs {
     adaptive: bool,
     /// Dimensionless tolerance of --adaptive: atol = tol·l_step (positions), tol·l_step/τ
     /// (velocities, τ = μ/G), tol·G (stresses).
-    #[arg(long, requires = "adaptive")]
+    #[arg(long, requires = "adaptive", allow_hyphen_values = true)]
     tol: Option<f64>,
     /// Error estimator of --adaptive: auto (embedded where the scheme has one, the `est`
     /// column of `jetsde list`; else step doubling), embedded, doubling.

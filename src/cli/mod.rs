@@ -31,7 +31,7 @@ pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     /// Worker threads (default: all cores): ensembles run trajectories side by side; a single run draws the next step's noise and, from 100 points, half of each Coulomb sum on a second thread (use 1 on a busy machine). Results do not depend on it.
-    #[arg(long, global = true)]
+    #[arg(long, global = true, allow_negative_numbers = true)]
     threads: Option<usize>,
 }
 
@@ -95,16 +95,18 @@ enum Command {
         #[arg(long)]
         scheme: Option<String>,
         /// Time step in seconds (default: the scene's run.dt_s).
-        #[arg(long)]
+        // Hyphen values reach the range checks, which say what is valid (clap would take
+        // `-1e-8` for the flags `-1`, `-e`, …); the same on the other numeric flags.
+        #[arg(long, allow_hyphen_values = true)]
         dt: Option<f64>,
         /// first-hit, or an end time in seconds (default: the scene's run.until).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         until: Option<String>,
         /// Seed (default: the scene's run.seed).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
         /// Time-series interval in seconds.
-        #[arg(long, default_value_t = 1e-4)]
+        #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
         print_every: f64,
         #[command(flatten)]
         stepping: dt::JetStepArgs,
@@ -129,21 +131,23 @@ enum Command {
         /// Scene file (TOML).
         scene: PathBuf,
         /// Number of trajectories (trajectory i always sees the noise of global index i).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         trajectories: u64,
         /// Scheme (default: the scene's run.scheme, else legacy-jetspin).
         #[arg(long)]
         scheme: Option<String>,
         /// Time step in seconds (default: the scene's run.dt_s).
-        #[arg(long)]
+        // Hyphen values reach the range checks, which say what is valid (clap would take
+        // `-1e-8` for the flags `-1`, `-e`, …); the same on the other numeric flags.
+        #[arg(long, allow_hyphen_values = true)]
         dt: Option<f64>,
         /// first-hit (Table 2), or an end time in seconds: every trajectory runs to it and
         /// the scene's [outputs] late observables (stationary Θ, λ, Λ of Table 3, profiles,
         /// density, deposition, fibre radius) are merged over the ensemble.
-        #[arg(long, default_value = "first-hit")]
+        #[arg(long, default_value = "first-hit", allow_hyphen_values = true)]
         until: String,
         /// Seed (default: the scene's run.seed).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
         #[command(flatten)]
         stepping: dt::JetStepArgs,
@@ -154,7 +158,7 @@ enum Command {
         #[arg(long)]
         series: bool,
         /// Time-series interval in seconds with --series.
-        #[arg(long, default_value_t = 1e-4, requires = "series")]
+        #[arg(long, default_value_t = 1e-4, requires = "series", allow_hyphen_values = true)]
         print_every: f64,
         /// Output directory.
         #[arg(long)]
@@ -330,7 +334,7 @@ pub fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
         if n == 0 {
-            eprintln!("error: --threads must be at least 1");
+            eprintln!("error: {}", Error::invalid("--threads", 0, "must be at least 1 (worker threads; omit it for all cores)"));
             return std::process::ExitCode::from(2);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
@@ -374,8 +378,10 @@ fn parse_schemes(names: &[String]) -> Result<Vec<SchemeName>> {
     names.iter().filter(|s| !s.trim().is_empty()).map(|s| SchemeName::parse(s)).collect()
 }
 
+/// Create the `--out` directory (every caller passes its `--out`).
 fn make_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::invalid("--out", dir.display(), format!("cannot create the output directory ({e}); give a directory that can be created and written")))
 }
 
 struct Setup {

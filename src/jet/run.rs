@@ -320,7 +320,7 @@ impl RunConfig {
         let scheme_name = scheme.map(str::to_string).or_else(|| run.and_then(|r| r.scheme.clone())).unwrap_or_else(|| "legacy-jetspin".into());
         let dt = dt.or(run.map(|r| r.dt_s)).ok_or_else(|| Error::invalid("--dt", "missing", "the scene has no [run] dt_s; give --dt"))?;
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(Error::invalid("--dt", dt, "must be a positive time step in seconds"));
+            return Err(Error::invalid("--dt", dt, "must be a positive, finite time step in seconds"));
         }
         let stop = match until {
             Some("first-hit") => Stop::FirstHit { max_time: 1.0 },

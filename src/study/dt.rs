@@ -481,6 +481,9 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
     if cfg.paths < 2 {
         return Err(Error::invalid("--paths", cfg.paths, "need at least 2"));
     }
+    if cfg.n_start >= 1 && cfg.n_max < cfg.n_start {
+        return Err(Error::invalid("--n-max", cfg.n_max, format!("must be at least the ladder's first step count n_start = {}", cfg.n_start)));
+    }
     if cfg.n_start == 0 || cfg.n_max < cfg.n_start || cfg.octaves == 0 {
         return Err(Error::invalid("ladder", format!("n_start = {}, n_max = {}, octaves = {}", cfg.n_start, cfg.n_max, cfg.octaves), "need 1 ≤ n_start ≤ n_max and at least one octave"));
     }
@@ -551,9 +554,11 @@ pub fn select<P: TestProblem>(problem: &P, cfg: &DtConfig, progress: &Progress) 
                 "--tol",
                 cfg.tol,
                 format!(
-                    "no step down to h = T/{finest} = {:e} meets it with 95 % confidence: there the error is {:e} with CI upper end {:e} \
-                     (95 % half-width {:e} at {} paths{}); raise the target, use more paths, or a higher-order scheme",
+                    "no step down to h = T/{finest} = {:e} (the finest n_start·2^k within --n-max {}) meets it with 95 % confidence: \
+                     there the error is {:e} with CI upper end {:e} (95 % half-width {:e} at {} paths{}); raise the target or --n-max, \
+                     use more paths, or a higher-order scheme",
                     f.h,
+                    cfg.n_max,
                     f.error,
                     f.ci_high,
                     f.ci_high - f.error,
