@@ -9,8 +9,10 @@ use jetsde::study::jet::ensemble::{self, EnsembleOutputs};
 use jetsde::jet::run::{self, RunConfig, Stop};
 use jetsde::jet::scene::Scene;
 
+/// Tables 2 and 3 of the paper's LaTeX source, kept in the repository (provenance in
+/// tests/data/paper/README.md) so that the test needs nothing outside it.
 fn paper_tex() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/paper/lauricella2016-gas-counterflow.tex")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/paper/lauricella2016-tables.tex")
 }
 
 /// `1.0385\cdot10^{-2}` or `19.6` → value.
@@ -39,7 +41,7 @@ fn tex_row(tex: &str, label: &str) -> Vec<(f64, f64)> {
 /// paper's text (its units: s, m/s, cm, degrees), to rounding.
 #[test]
 fn published_tables_match_the_papers_text() {
-    let tex = std::fs::read_to_string(paper_tex()).expect("the paper's text in ../shared/paper");
+    let tex = std::fs::read_to_string(paper_tex()).expect("tests/data/paper/lauricella2016-tables.tex");
     let rows2 = [("$<t_{first}>$", 1.0), ("$<\\upsilon_{jet}", 1.0), ("$<\\lambda\\left(t_{first}", 0.01), ("$<\\Lambda\\left(t_{first}", 1.0)];
     for (j, (label, to_si)) in rows2.iter().enumerate() {
         let cells = tex_row(&tex, label);
