@@ -130,3 +130,10 @@ pub fn run_facts(wall_seconds: f64) -> serde_json::Value {
         "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
     })
 }
+
+/// Create the output directory `dir` (and its parents) of a command, or say that `--out`
+/// cannot be used.
+pub fn create_out_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::invalid("--out", dir.display(), format!("cannot create the output directory ({e}); give a directory that can be created and written")))
+}

@@ -95,3 +95,15 @@ fn kelvin_voigt_is_refused_with_noise_only() {
     let k = Scene::load(scenes_dir().join("kelvin-voigt-stretch.toml")).unwrap();
     assert_eq!(k.spec.forces.viscoelastic.map(|v| v.model), Some(StressModel::KelvinVoigt));
 }
+
+/// A `[forces.noise]` table with neither key, set in code after loading (Scene::parse refuses
+/// it in a file), is an error naming the table, not a panic.
+#[test]
+fn a_noise_table_without_intensity_edited_in_code_is_refused() {
+    let mut s = Scene::load(scenes_dir().join("paper-case-2.toml")).unwrap();
+    let n = s.spec.forces.noise.as_mut().expect("case II has noise");
+    n.intensity_m2_s3 = None;
+    n.jetspin_amplitude = None;
+    let e = jetsde::jet::model::JetModel::from_scene(&s, 1, 0).unwrap_err().to_string();
+    assert!(e.contains("forces.noise") && e.contains("paper-case-2.toml"), "{e}");
+}

@@ -381,8 +381,7 @@ fn parse_schemes(names: &[String]) -> Result<Vec<SchemeName>> {
 
 /// Create the `--out` directory (every caller passes its `--out`).
 fn make_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Error::invalid("--out", dir.display(), format!("cannot create the output directory ({e}); give a directory that can be created and written")))
+    crate::output::create_out_dir(dir)
 }
 
 /// The catalogue problem, schemes and steps of `c` (checked against each other by the study).

@@ -5,7 +5,7 @@
 //! (`jetsde convergence`, `jetsde work-precision`, `jetsde showcase`) only parses into these
 //! plans.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use super::{CsvOut, run_facts, write_json};
@@ -71,17 +71,13 @@ fn check(problem: &dyn Problem, schemes: &[SchemeName], steps: &[u64], paths: us
     Ok(())
 }
 
-fn make_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
-}
-
 /// Run the convergence study of `plan` on `problem` and write its directory. Returns the
 /// fitted orders.
 pub fn convergence(problem: &dyn Problem, plan: &ConvergencePlan) -> Result<Vec<OrderFit>> {
     let start = Instant::now();
     check(problem, &plan.schemes, &plan.steps, plan.paths)?;
     let out = &plan.out;
-    make_dir(out)?;
+    crate::output::create_out_dir(out)?;
     let info = problem.info();
     let mut paths = plan.paths;
     if let Some(rel) = plan.ci_rel {
@@ -201,7 +197,7 @@ pub fn work_precision(problem: &dyn Problem, plan: &WorkPrecisionPlan) -> Result
         return Err(Error::invalid("--repeats/--timing-paths", format!("{}/{}", plan.repeats, plan.timing_paths), "both must be at least 1"));
     }
     let out = &plan.out;
-    make_dir(out)?;
+    crate::output::create_out_dir(out)?;
     let info = problem.info();
     let timing_paths = plan.timing_paths.min(plan.paths);
     let progress = Progress::bar(plan.paths as u64, "");

@@ -283,7 +283,14 @@ impl JetModel {
             Some(n) => Some(match (n.intensity_m2_s3, n.jetspin_amplitude) {
                 (Some(d), _) => d,
                 (None, Some(a)) => derived.jetspin_noise_intensity(a),
-                (None, None) => unreachable!("validated by Scene::parse"),
+                // Scene::parse refuses this; a scene edited in code is refused here.
+                (None, None) => {
+                    return Err(Error::Scene {
+                        file: scene.file.clone(),
+                        key: "forces.noise".into(),
+                        reason: "give intensity_m2_s3 or jetspin_amplitude (the table has neither)".into(),
+                    });
+                }
             }),
         };
         let terms = Terms::from_scene(scene, &derived, noise);
