@@ -658,7 +658,7 @@ fn finite_run(sc: &Scene, s: SchemeName, dt: f64, until: f64, seed: u64) -> run:
 /// `legacy-jetspin` does **not** diverge at 1e-4 or 1e-5 s (the §0.3 estimate of ≈ 2·10⁻⁵ s is
 /// for a straight chain of l_step segments; in the jet a segment stays that short for only
 /// ~1e-4 s after its release); its empirical limit is between 5e-4 and 1e-3 s, where it stops
-/// with the runner's divergence error and IMEX still runs. On the stiff extreme case of
+/// with the typed divergence (Error::NonFinite) and IMEX still runs. On the stiff extreme case of
 /// methods.md §3.5 (μ/100 at fixed G, τ = 4 µs, h/τ = 25 at 1e-4 s) it diverges at 1e-4 s;
 /// IMEX runs.
 #[test]
@@ -677,15 +677,15 @@ fn case_two_at_large_steps() {
         let r = finite_run(&sc, jetsde::jet::schemes::LEGACY, dt, 0.02, 3);
         eprintln!("case II legacy-jetspin, h = {dt:e}: finite, n = {}, λ = {:.3} m, t_first = {:?}", r.last.n, r.last.lambda, r.first_hit.map(|f| f.t_first));
     }
-    let e = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-3, 0.05, 3), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&sc, &cfg(jetsde::jet::schemes::LEGACY, 1e-3, 0.05, 3), None, &|_| {}).unwrap_err();
     eprintln!("case II legacy-jetspin, h = 1e-3: {e}");
-    assert!(e.contains("diverged"), "{e}");
+    assert!(matches!(e, jetsde::error::Error::NonFinite { .. }), "{e}");
     finite_run(&sc, imex(1.0, ImexSolver::BlockThomas), 1e-3, 0.05, 3);
     let mut stiff = sc.clone();
     stiff.material.viscosity /= 100.0;
-    let e = run::run(&stiff, &cfg(jetsde::jet::schemes::LEGACY, 1e-4, 0.02, 3), None, &|_| {}).unwrap_err().to_string();
+    let e = run::run(&stiff, &cfg(jetsde::jet::schemes::LEGACY, 1e-4, 0.02, 3), None, &|_| {}).unwrap_err();
     eprintln!("case II, μ/100, legacy-jetspin, h = 1e-4: {e}");
-    assert!(e.contains("diverged") && e.contains("bead id"), "{e}");
+    assert!(matches!(e, jetsde::error::Error::NonFinite { .. }) && e.to_string().contains("bead id"), "{e}");
     for dt in [1e-4, 1e-5] {
         let r = finite_run(&stiff, imex(1.0, ImexSolver::BlockThomas), dt, 0.02, 3);
         eprintln!("case II, μ/100, imex, h = {dt:e}: n = {}, λ = {:.3} m, t_first = {:?}", r.last.n, r.last.lambda, r.first_hit.map(|f| f.t_first));
