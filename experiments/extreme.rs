@@ -152,6 +152,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         ])?;
         Ok(w.flush()?)
     })?;
+    csv.into_inner().unwrap_or_else(|p| p.into_inner()).finish()?;
     Ok(Computed {
         config: cfg.meta(t),
         seeds: serde_json::json!({"scenes": scenes.iter().map(|(n, s)| (n.clone(), s.spec.run.as_ref().map(|r| r.seed))).collect::<Vec<_>>()}),

@@ -127,6 +127,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             csv.flush()?;
         }
     }
+    csv.finish()?;
     Ok(Computed {
         config: cfg.meta(ctx.tier),
         seeds: serde_json::json!(null),

@@ -120,6 +120,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         out.flush()?;
         facts.push(serde_json::json!({"case": case, "viscosity_pa_s": sc.material.viscosity, "beads": r.beads, "h_ref": r.h_ref, "reference_check_m": r.reference_check, "lambda_ref_m": r.lambda_ref, "seconds": start.elapsed().as_secs_f64()}));
     }
+    out.finish()?;
     Ok(Computed {
         config: cfg.meta(t),
         seeds: serde_json::json!({"prerun_and_paths": c.seed}),

@@ -182,6 +182,8 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         points.flush()?;
         eprintln!("   {} done in {:.1} s", info.name, start.elapsed().as_secs_f64());
     }
+    orders.finish()?;
+    points.finish()?;
     Ok(Computed {
         config: cfg.meta(t),
         seeds: serde_json::json!({"strong": c.seed, "bootstrap": c.seed}),

@@ -293,7 +293,9 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             ])?;
         }
     }
-    orders.flush()?;
+    for f in [orders, exact_out, mc_out, diff_out] {
+        f.finish()?;
+    }
     Ok(Computed {
         config: cfg.meta(t),
         seeds: serde_json::json!({"mc": c.mc_seed, "exact_recursion": "none (no sampling)"}),

@@ -128,6 +128,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         out.flush()?;
         eprintln!("   timed {s} in {:.1} s", start.elapsed().as_secs_f64());
     }
+    out.finish()?;
     Ok(Computed {
         config: cfg.meta(t),
         seeds: serde_json::json!({"error_study": c.seed, "timing": c.seed}),

@@ -3,46 +3,62 @@
 //! and the facts about the run (version, commit, threads, CPU clocks). The study-specific
 //! tables and figures are [`crate::report`]'s.
 
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-/// A CSV file that is appended to and flushed row group by row group.
+/// A CSV file that is appended to and flushed row group by row group, written under
+/// `NAME.partial` until [`CsvOut::finish`] renames it to `NAME`: a run that is killed or stops
+/// with an error leaves the rows it computed, under a name that says the file is not complete.
 #[derive(Debug)]
 pub struct CsvOut {
     path: PathBuf,
+    partial: PathBuf,
     w: BufWriter<File>,
 }
 
 impl CsvOut {
-    /// Create (truncate) `path` and write the header.
+    /// Create (truncate) `path.partial` and write the header; a complete `path` left by an
+    /// earlier run is removed, so that it cannot pass for this run's.
     pub fn create(path: impl AsRef<Path>, header: &[&str]) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let f = File::create(&path).map_err(|e| Error::io(&path, e))?;
-        let mut c = CsvOut { path, w: BufWriter::new(f) };
+        let mut name = path.clone().into_os_string();
+        name.push(".partial");
+        let partial = PathBuf::from(name);
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+        let f = File::create(&partial).map_err(|e| Error::io(&partial, e))?;
+        let mut c = CsvOut { path, partial, w: BufWriter::new(f) };
         c.row(header.iter().map(|s| s.to_string()))?;
         c.flush()?;
         Ok(c)
     }
 
-    /// Reopen `path` for appending (header already written).
-    pub fn append(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
-        let f = OpenOptions::new().append(true).open(&path).map_err(|e| Error::io(&path, e))?;
-        Ok(CsvOut { path, w: BufWriter::new(f) })
-    }
-
     /// Write one row.
     pub fn row(&mut self, cells: impl IntoIterator<Item = String>) -> Result<()> {
         let line = cells.into_iter().collect::<Vec<_>>().join(",");
-        writeln!(self.w, "{line}").map_err(|e| Error::io(&self.path, e))
+        writeln!(self.w, "{line}").map_err(|e| Error::io(&self.partial, e))
     }
 
-    /// Flush to disk.
+    /// Flush to disk (the file keeps its `.partial` name).
     pub fn flush(&mut self) -> Result<()> {
-        self.w.flush().map_err(|e| Error::io(&self.path, e))
+        self.w.flush().map_err(|e| Error::io(&self.partial, e))
+    }
+
+    /// [`CsvOut::finish`] if `complete`, else flush and keep the `.partial` name (the rows of a
+    /// run that stopped with an error).
+    pub fn close(mut self, complete: bool) -> Result<()> {
+        if complete { self.finish() } else { self.flush() }
+    }
+
+    /// The file is complete: flush, sync and rename `NAME.partial` to `NAME`.
+    pub fn finish(mut self) -> Result<()> {
+        self.flush()?;
+        self.w.get_ref().sync_all().map_err(|e| Error::io(&self.partial, e))?;
+        std::fs::rename(&self.partial, &self.path).map_err(|e| Error::io(&self.path, e))
     }
 }
 

@@ -150,8 +150,9 @@ fn list_names_the_jet_schemes() {
 /// A run whose state overflows (tests/jet_scenes/diverges.toml: τ = 1e-8 s under EM at
 /// h = 1e-6 s, no collector) stops non-zero with the typed divergence: the time, step, bead
 /// and block, the largest force at that bead and (when the last healthy state allows one) a
-/// stable step, in the message and in error.json; the series written so far stays, and no
-/// result.json claims a finished run (one from an earlier run into the directory is removed).
+/// stable step, in the message and in error.json; the series written so far stays (as
+/// `timeseries.csv.partial`), and no result.json claims a finished run (one from an earlier
+/// run into the directory is removed).
 #[test]
 fn a_divergence_is_named_diagnosed_and_keeps_what_was_written() {
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/jet_scenes/diverges.toml");
@@ -166,12 +167,46 @@ fn a_divergence_is_named_diagnosed_and_keeps_what_was_written() {
         assert!(e.contains(want), "missing `{want}`: {e}");
     }
     assert!(!dir.join("result.json").exists(), "a failed run must not leave a result.json");
-    assert!(std::fs::read_to_string(dir.join("timeseries.csv")).unwrap().lines().count() > 1, "the series so far is kept");
+    // The series so far is kept, under the name of a file that is not complete.
+    assert!(!dir.join("timeseries.csv").exists(), "an incomplete series must not look finished");
+    assert!(std::fs::read_to_string(dir.join("timeseries.csv.partial")).unwrap().lines().count() > 1, "the series so far is kept");
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("error.json")).unwrap()).unwrap();
     assert_eq!(j["status"], "failed");
     let nf = &j["non_finite"];
     assert!(nf["step"].as_u64().unwrap() >= 1 && nf["t"].as_f64().unwrap() > 0.0, "{nf}");
     let term = nf["diagnosis"]["term"].as_str().expect("diagnosed");
     assert!(jetsde::jet::model::Terms::NAMES.contains(&term), "{term}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A run killed with SIGKILL mid-way leaves its rows under `.partial` names and no file that
+/// looks finished (no `timeseries.csv`, no `result.json`); a file from an earlier, complete
+/// run of the same name is gone as soon as the new run opens its own.
+#[test]
+fn a_killed_run_leaves_no_file_that_looks_finished() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/scenes/paper-case-2.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-killed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("timeseries.csv"), "t\n").unwrap(); // as if left by an earlier run
+    // 1e-7 s steps to 0.05 s take tens of seconds: long enough to be killed mid-way.
+    let mut child = jetsde()
+        .args(["run", scene, "--dt", "1e-7", "--until", "0.05", "--print-every", "1e-5", "--threads", "1", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let partial = dir.join("timeseries.csv.partial");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::read_to_string(&partial).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(std::time::Instant::now() < deadline, "no series rows within 60 s");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    assert!(!dir.join("timeseries.csv").exists(), "a killed run left a timeseries.csv");
+    assert!(!dir.join("result.json").exists(), "a killed run left a result.json");
+    assert!(std::fs::read_to_string(&partial).unwrap().lines().count() >= 3);
     let _ = std::fs::remove_dir_all(&dir);
 }

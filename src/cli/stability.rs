@@ -88,7 +88,7 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     for p in &ms {
         csv.row(ms_cells(p))?;
     }
-    csv.flush()?;
+    csv.finish()?;
     let mut figures = Vec::new();
     for s in &schemes {
         let label = s.to_string();
@@ -103,7 +103,7 @@ pub fn run(a: &StabilityArgs) -> Result<()> {
     for p in &ou {
         csv.row(ou_cells(p))?;
     }
-    csv.flush()?;
+    csv.finish()?;
     plot_ou(&a.out.join("ou_variance.svg"), &schemes, &ou)?;
     figures.push("ou_variance.svg".into());
 

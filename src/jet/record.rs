@@ -273,6 +273,18 @@ impl<'a, 'c> JetRecorder<'a, 'c> {
         self.h_range
     }
 
+    /// The run ended without an error: the series and the impacts are complete (renamed from
+    /// `.partial`; a run that stops with an error leaves them under that name).
+    pub fn finish_files(&mut self) -> Result<()> {
+        if let Some(s) = self.series.take() {
+            s.finish()?;
+        }
+        if let Some(i) = self.impacts.take() {
+            i.finish()?;
+        }
+        Ok(())
+    }
+
     fn write_frame(&mut self, model: &JetModel, x: &[f64], t: f64) -> Result<()> {
         if let Some(d) = &self.snap_dir {
             write_frame(d, self.frame, model, x, t)?;

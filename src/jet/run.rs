@@ -584,13 +584,14 @@ fn run_on_worker(
     if let Some(l) = rec.late.as_mut() {
         l.obs.finish_trajectory();
         if let Some(dir) = out {
-            let written = l.obs.write(dir, &scene.spec.name);
+            let written = l.obs.write(dir, &scene.spec.name, status.is_ok());
             if status.is_ok() {
                 written?;
             }
         }
     }
     let stats = status.map_err(|e| name_bead(&model, e))?;
+    rec.finish_files()?;
     let first_hit = rec.first_hit;
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
         return Err(Error::invalid("--until", "first-hit", format!("the leading bead did not reach the collector within {end} s")));

@@ -133,6 +133,11 @@ pub fn convergence(problem: &dyn Problem, plan: &ConvergencePlan) -> Result<Vec<
         }
     }
     progress.finish();
+    conv.finish()?;
+    orders.finish()?;
+    if let Some(d) = diffs {
+        d.finish()?;
+    }
     let title = format!("{} convergence: {}", plan.kind.name(), info.name);
     match plan.kind {
         ConvergenceKind::Strong => super::plot_strong(&out.join("convergence.svg"), &title, &strong_pts, &fits)?,
@@ -215,6 +220,7 @@ pub fn work_precision(problem: &dyn Problem, plan: &WorkPrecisionPlan) -> Result
         super::wp_rows(&mut wp, &st.points, &t, timing_paths)?;
         all_t.extend(t);
     }
+    wp.finish()?;
     super::plot_wp(&out.join("work_precision.svg"), &format!("work-precision: {}", info.name), &st.points, &all_t)?;
     let meta = serde_json::json!({
         "command": "work-precision",

@@ -55,7 +55,7 @@ pub fn dt(out: &Path, r: &DtResult) -> Result<()> {
         r.config.paths.to_string(),
         r.config.seed.to_string(),
     ])?;
-    c.flush()?;
+    c.finish()?;
     let mut l = CsvOut::create(
         out.join("dt_levels.csv"),
         &["stage", "steps", "h", "error", "se", "ci_high", "meets", "diverged", "drift_evals", "target"],
@@ -74,7 +74,7 @@ pub fn dt(out: &Path, r: &DtResult) -> Result<()> {
             v.target.clone(),
         ])?;
     }
-    l.flush()?;
+    l.finish()?;
     let mut p = CsvOut::create(
         out.join("dt_adaptive.csv"),
         &["tol", "error", "se", "ci_high", "meets", "failed", "drift_evals", "accepted", "rejected", "h_mean"],
@@ -93,7 +93,7 @@ pub fn dt(out: &Path, r: &DtResult) -> Result<()> {
             num(v.h_mean),
         ])?;
     }
-    p.flush()?;
+    p.finish()?;
     // Error against h with the chosen point marked.
     let pt = |e: f64, se: f64, hi: f64| (e, e - 1.96 * se, hi);
     let stage = |s: u32| -> Vec<(f64, f64, f64, f64)> {
@@ -185,6 +185,7 @@ pub const WP_ADAPTIVE_HEADER: &[&str] = &[
 pub fn adaptive_wp(out: &Path, r: &AdaptiveWp, schemes: &[SchemeName], timing_paths: usize) -> Result<()> {
     let mut wp = CsvOut::create(out.join("work_precision.csv"), super::WP_HEADER)?;
     super::wp_rows(&mut wp, &r.fixed, &r.fixed_timings, timing_paths)?;
+    wp.finish()?;
     let mut ad = CsvOut::create(out.join("work_precision_adaptive.csv"), WP_ADAPTIVE_HEADER)?;
     for p in &r.adaptive {
         ad.row([
@@ -207,9 +208,10 @@ pub fn adaptive_wp(out: &Path, r: &AdaptiveWp, schemes: &[SchemeName], timing_pa
             p.repeats.to_string(),
         ])?;
     }
-    ad.flush()?;
+    ad.finish()?;
     let mut cal = CsvOut::create(out.join("calibration.csv"), super::ORDERS_HEADER)?;
     super::order_rows(&mut cal, &r.calibration)?;
+    cal.finish()?;
     for (x_label, file, evals) in [
         ("run time per path (s, median)", "work_precision.svg", false),
         ("drift evaluations per path", "work_precision_evals.svg", true),
@@ -368,7 +370,7 @@ fn point_rows<'a>(path: &Path, cols: &[(&str, PointCol)], points: impl Iterator<
             f.row(cols.iter().map(|&(_, c)| point_cell(c, p, s)))?;
         }
     }
-    f.flush()
+    f.finish()
 }
 
 /// `dt.csv`, `dt_levels.csv`, `dt_adaptive.csv` and `dt.svg` of `jetsde dt --scene`.
@@ -425,7 +427,7 @@ pub fn scene_dt(out: &Path, r: &JetDtResult) -> Result<()> {
             sva.map_or(String::new(), |s| s.meets.to_string()),
         ])?;
     }
-    c.flush()?;
+    c.finish()?;
     let fixed = r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Fixed(_)));
     point_rows(&out.join("dt_levels.csv"), LEVEL_COLS, r.levels.iter().chain(fixed))?;
     let adaptive = r.verify.iter().filter(|p| matches!(p.stepping, Stepping::Adaptive(_)));
@@ -511,7 +513,7 @@ pub fn scene_wp(out: &Path, r: &JetWp, schemes: &[SchemeName], adaptive: bool, s
                 ])?;
             }
         }
-        c.flush()
+        c.finish()
     };
     rows("work_precision.csv", &r.fixed)?;
     if adaptive {

@@ -136,6 +136,11 @@ impl Impacts {
     pub fn flush(&mut self) -> Result<()> {
         self.out.flush()
     }
+
+    /// The run ended: the file is complete (renamed from `.partial`).
+    pub fn finish(self) -> Result<()> {
+        self.out.finish()
+    }
 }
 
 

@@ -8,14 +8,15 @@ use super::*;
 
 impl Observations {
     /// Write every present observable into `dir` (CSV, plus VTK for the density field and
-    /// SVG figures). `label` titles the figures.
-    pub fn write(&self, dir: &Path, label: &str) -> Result<()> {
+    /// SVG figures). `label` titles the figures. Unless `complete` (the run or one of the
+    /// ensemble's trajectories stopped with an error), the CSVs keep their `.partial` names.
+    pub fn write(&self, dir: &Path, label: &str, complete: bool) -> Result<()> {
         if self.stationary.is_some() {
             let mut c = CsvOut::create(dir.join("stationary.csv"), &["observable", "unit", "mean", "sd_pooled", "se", "trajectories", "samples"])?;
             for (name, unit, mean, sd, se, nt, ns) in self.stationary_rows() {
                 c.row([name.to_string(), unit.to_string(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string()])?;
             }
-            c.flush()?;
+            c.close(complete)?;
         }
         if let Some(bins) = &self.profiles {
             let mut c = CsvOut::create(
@@ -47,7 +48,7 @@ impl Observations {
                 med.push((s, r50 * 1e6, r25 * 1e6, r75 * 1e6));
                 kap.push((s, k50, k25, k75));
             }
-            c.flush()?;
+            c.close(complete)?;
             if med.iter().any(|p| p.1.is_finite()) {
                 crate::plot::maps::lines(
                     &dir.join("profiles_radius.svg"),
@@ -63,7 +64,7 @@ impl Observations {
             }
         }
         if let Some(d) = &self.density {
-            write_density(dir, d)?;
+            write_density(dir, d, complete)?;
             // A projection on (x, y) for a quick look: the cone seen from the side.
             let (nx, ny, nz) = (d.dims[0], d.dims[1], d.dims[2]);
             let mut proj = vec![0u64; nx * ny];
@@ -96,7 +97,7 @@ impl Observations {
                     c.row([num(-m.half_width + (iy as f64 + 0.5) * m.cell), num(-m.half_width + (iz as f64 + 0.5) * m.cell), cnt.to_string(), num(p)])?;
                 }
             }
-            c.flush()?;
+            c.close(complete)?;
             if tot > 0 {
                 let vals: Vec<f64> = m.counts.iter().map(|&c| c as f64 / tot as f64).collect();
                 let w = m.half_width * 100.0;
@@ -115,7 +116,7 @@ impl Observations {
                 pts.push(((i as f64 + 0.5) * w * 1e6, p, p, p));
             }
             c.row([num(h.max), "inf".into(), h.over.to_string(), num(if tot > 0 { h.over as f64 / tot as f64 } else { f64::NAN }), "nan".into()])?;
-            c.flush()?;
+            c.close(complete)?;
             if tot > 0 {
                 crate::plot::maps::lines(&dir.join("fibre_radius.svg"), &format!("{label}: deposited fibre radius"), "radius (µm)", "probability per bin", &[("fibres", pts)], false)?;
             }
@@ -127,7 +128,7 @@ impl Observations {
 /// `density.csv` (non-empty cells only) and `density.vtk` (legacy VTK STRUCTURED_POINTS,
 /// cell data, binary big-endian float32 as the format requires; ParaView draws the paper's
 /// ρ̃ = 0.001 isosurface from it after a cell-to-point filter).
-fn write_density(dir: &Path, d: &Density) -> Result<()> {
+fn write_density(dir: &Path, d: &Density, complete: bool) -> Result<()> {
     let tot = d.inside.max(1) as f64;
     let mut c = CsvOut::create(dir.join("density.csv"), &["i", "j", "k", "x_m", "y_m", "z_m", "count", "probability"])?;
     let (nx, ny) = (d.dims[0], d.dims[1]);
@@ -139,7 +140,7 @@ fn write_density(dir: &Path, d: &Density) -> Result<()> {
         let centre = |a: usize, o: f64| o + (a as f64 + 0.5) * d.cell;
         c.row([i.to_string(), j.to_string(), k.to_string(), num(centre(i, d.origin[0])), num(centre(j, d.origin[1])), num(centre(k, d.origin[2])), cnt.to_string(), num(cnt as f64 / tot)])?;
     }
-    c.flush()?;
+    c.close(complete)?;
     let path = dir.join("density.vtk");
     let io = |e| Error::io(&path, e);
     let f = std::fs::File::create(&path).map_err(io)?;

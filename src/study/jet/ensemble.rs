@@ -125,7 +125,7 @@ pub fn write_mean_series(out: &Path, ids: &[u64]) -> Result<()> {
         cells.push(num(n / cf));
         w.row(cells)?;
     }
-    w.flush()
+    w.finish()
 }
 
 /// [`ensemble`] with optional outputs.
@@ -203,7 +203,7 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
     }
     // Whatever finished is written even if another trajectory failed.
     if let Some(l) = &late {
-        l.write(out, &scene.spec.name)?;
+        l.write(out, &scene.spec.name, first_err.is_none())?;
     }
     if opts.series {
         write_mean_series(out, &done.iter().map(|d| d.0).collect::<Vec<_>>())?;
@@ -228,7 +228,13 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
             summary.row([name.to_string(), unit.to_string(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string()])?;
         }
     }
-    summary.flush()?;
+    // A failed trajectory leaves the ensemble's tables incomplete: they keep `.partial`.
+    let complete = first_err.is_none();
+    summary.close(complete)?;
+    csv.into_inner().unwrap_or_else(|p| p.into_inner()).close(complete)?;
+    if let Some(w) = stat_csv {
+        w.into_inner().unwrap_or_else(|p| p.into_inner()).close(complete)?;
+    }
     if let Some(e) = first_err {
         return Err(e);
     }

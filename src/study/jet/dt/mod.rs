@@ -429,6 +429,11 @@ impl<'a> Runner<'a> {
         Ok(sample)
     }
 
+    /// The study ended: its per-path table is complete (renamed from `.partial`).
+    pub(super) fn finish(self) -> Result<()> {
+        self.csv.into_inner().unwrap_or_else(|p| p.into_inner()).finish()
+    }
+
     /// Every job, in parallel over jobs (rayon); results in job order.
     fn batch(&self, jobs: &[Job], progress: &Progress) -> Result<Vec<Option<Sample>>> {
         let out: Vec<Result<Option<Sample>>> = jobs
@@ -779,5 +784,6 @@ pub fn select(scene: &Scene, cfg: &JetDtConfig, out: &Path, progress: &Progress)
     if cfg.adaptive_scheme.is_some() && chosen.is_none() {
         notes.push("no adaptive tolerance probed meets the tolerance".into());
     }
+    runner.finish()?;
     Ok(JetDtResult { config: cfg.clone(), reference, levels, recommended, probes, chosen, verify_reference, verify, notes })
 }

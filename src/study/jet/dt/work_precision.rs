@@ -81,5 +81,6 @@ pub fn work_precision(scene: &Scene, cfg: &JetWpConfig, out: &Path, progress: &P
         }
     }
     let notes = runner.take_notes();
+    runner.finish()?;
     Ok(JetWp { config: cfg.clone(), reference, fixed, adaptive, notes })
 }
