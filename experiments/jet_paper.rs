@@ -216,7 +216,40 @@ const PROFILES: &[&str] = &[
 ];
 
 /// Table 2 rows of one case from first hits `hits` (`source`: which ensemble).
-fn table2_rows(w: &mut CsvOut, case: u32, source: &str, st: &Stepping, hits: &[(u64, run::FirstHit, f64)]) -> Result<()> {
+/// The paper's numbers this reproduction is known to miss, each with its reason. Every other
+/// row of Tables 2 and 3 must be inside its tolerance, and each of these outside it: a change
+/// either way fails the experiment (and CI, which runs the quick tier).
+pub const EXPECTED_MISSES: &[(u32, &str, &str)] = &[(
+    1,
+    "v_jet",
+    "the paper's 'jet velocity measured at the collector' is an impact speed averaged over an interval it does not \
+     state. Measured with JETSPIN v1.20 on case I, seed 11, printing every 1e-6 s: 1 us before contact the lead bead \
+     moves at 18.94 m/s (our ensemble: 18.97 +- 0.16); in the contact microsecond two beads are removed, and JETSPIN's \
+     vc column (mean impact speed of the removed beads) reads 19.52 m/s, the bead left frozen at the collector 20.75 \
+     m/s. The model agrees with JETSPIN; the paper's 19.6 +- 0.2 is not the lead bead's speed at first contact",
+)];
+
+/// One compared number: (table, case, source, observable, inside its tolerance).
+type Verdict = (u32, u32, String, &'static str, bool);
+
+/// Check every verdict against [`EXPECTED_MISSES`]; the error lists each departure.
+fn check_verdicts(verdicts: &[Verdict]) -> Result<()> {
+    let mut bad = Vec::new();
+    for (table, case, source, obs, inside) in verdicts {
+        let expected_miss = EXPECTED_MISSES.iter().any(|m| m.0 == *case && m.1 == *obs);
+        match (expected_miss, inside) {
+            (false, false) => bad.push(format!("Table {table}, case {case} ({source}), {obs}: outside its tolerance")),
+            (true, true) => bad.push(format!("Table {table}, case {case} ({source}), {obs}: an expected miss is now inside its tolerance; remove it from EXPECTED_MISSES if that is meant")),
+            _ => {}
+        }
+    }
+    if !bad.is_empty() {
+        bail!("the paper's tables moved (tolerances from the trajectory count, jetsde::jet::paper; the data files are written):\n  {}", bad.join("\n  "));
+    }
+    Ok(())
+}
+
+fn table2_rows(w: &mut CsvOut, case: u32, source: &str, st: &Stepping, hits: &[(u64, run::FirstHit, f64)], verdicts: &mut Vec<Verdict>) -> Result<()> {
     let [dt, scheme, tol_step] = st.cells();
     let published = &TABLE2.iter().find(|r| r.0 == case).context("case")?.1;
     for pb in published {
@@ -225,6 +258,7 @@ fn table2_rows(w: &mut CsvOut, case: u32, source: &str, st: &Stepping, hits: &[(
         let tol = paper::table2_tolerance(pb.sd, s.se);
         let tol_cell = &tol_step;
         let d = s.mean - pb.mean;
+        verdicts.push((2, case, source.to_string(), pb.observable, d.abs() <= tol));
         w.row([
             case.to_string(), source.to_string(), pb.observable.into(), pb.unit.into(), num(s.mean), num(s.sd), num(s.se), s.n.to_string(), dt.clone(),
             num(pb.mean), num(pb.sd), num(d), num(tol), (d.abs() <= tol).to_string(), scheme.clone(), tol_cell.clone(),
@@ -237,6 +271,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
     let (cfg, plan) = common::load_checked::<Config, _>(ctx, NAME, check)?;
     let t = ctx.tier;
     let c = cfg.get(t);
+    let mut verdicts: Vec<Verdict> = Vec::new();
     let mut t2 = CsvOut::create(ctx.data_file("jet_paper_table2.csv"), TABLE2_HEADER)?;
     let mut t3 = CsvOut::create(ctx.data_file("jet_paper_table3.csv"), TABLE3_HEADER)?;
     let mut series = CsvOut::create(ctx.data_file("jet_paper_series.csv"), &with_case(ensemble::MEAN_SERIES_HEADER))?;
@@ -264,7 +299,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
         }
         // Table 2 rows from the late runs now; from the first-hit ensembles (below) after every
         // case's late runs, so the late results are complete first.
-        table2_rows(&mut t2, case, "late-runs", &late_st, &res.hits)?;
+        table2_rows(&mut t2, case, "late-runs", &late_st, &res.hits, &mut verdicts)?;
         let published3 = &TABLE3.iter().find(|r| r.0 == case).context("case")?.1;
         let rows = late.stationary_rows();
         for pb in published3 {
@@ -273,6 +308,7 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             };
             let tol = paper::table3_tolerance(pb.sd, se);
             let d = mean - pb.mean;
+            verdicts.push((3, case, "late-runs".into(), pb.observable, d.abs() <= tol));
             let [dt, scheme, tol_step] = late_st.cells();
             t3.row([
                 case.to_string(), pb.observable.into(), unit.into(), num(mean), num(sd), num(se), nt.to_string(), ns.to_string(), dt, num(c.late_until_s),
@@ -328,10 +364,14 @@ pub fn compute(ctx: &Ctx) -> Result<Computed> {
             let start = std::time::Instant::now();
             let r2 = ensemble::ensemble(sc, &rc2, n2, &d2, &|| eprint!("."))?;
             eprintln!(" {:.0} s", start.elapsed().as_secs_f64());
-            table2_rows(&mut t2, *case, "first-hit", &st2, &r2.hits)?;
+            table2_rows(&mut t2, *case, "first-hit", &st2, &r2.hits, &mut verdicts)?;
             t2.flush()?;
         }
     }
+    for f in [t2, t3, series, dens, grid, dep, fib, prof] {
+        f.finish()?;
+    }
+    check_verdicts(&verdicts)?;
     let files = [
         "jet_paper_table2.csv", "jet_paper_table3.csv", "jet_paper_series.csv", "jet_paper_density_xy.csv", "jet_paper_grids.csv",
         "jet_paper_deposition.csv", "jet_paper_fibre_radius.csv", "jet_paper_profiles.csv",
@@ -574,4 +614,23 @@ fn case_lines(ctx: &Ctx, file: &str, title: &str, x_label: &str, y_label: &str, 
     let p = ctx.figure_file(file);
     maps::lines(&p, title, x_label, y_label, &refs, false)?;
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule the quick tier enforces: every number inside except the expected misses, which
+    /// must stay outside; either departure is an error that names the row.
+    #[test]
+    fn verdicts_fail_on_a_new_miss_and_on_a_fixed_expected_one() {
+        let ok: Vec<Verdict> = vec![(2, 1, "late-runs".into(), "v_jet", false), (2, 1, "late-runs".into(), "t_first", true), (3, 2, "late-runs".into(), "theta_full_deg", true)];
+        check_verdicts(&ok).unwrap();
+        let new_miss: Vec<Verdict> = vec![(3, 2, "late-runs".into(), "theta_full_deg", false)];
+        let e = check_verdicts(&new_miss).unwrap_err().to_string();
+        assert!(e.contains("Table 3, case 2") && e.contains("theta_full_deg") && e.contains("outside"), "{e}");
+        let fixed: Vec<Verdict> = vec![(2, 1, "first-hit".into(), "v_jet", true)];
+        let e = check_verdicts(&fixed).unwrap_err().to_string();
+        assert!(e.contains("expected miss is now inside"), "{e}");
+    }
 }
