@@ -69,9 +69,20 @@ pub fn num(v: f64) -> String {
 
 /// Write `value` as pretty JSON to `path`.
 pub fn write_json(path: impl AsRef<Path>, value: &serde_json::Value) -> Result<()> {
-    let path = path.as_ref();
     let s = serde_json::to_string_pretty(value).expect("JSON values serialise");
-    std::fs::write(path, s + "\n").map_err(|e| Error::io(path, e))
+    write_atomic(path.as_ref(), (s + "\n").as_bytes())
+}
+
+/// Write `bytes` to `path` atomically: into `path.partial`, synced, then renamed, so that
+/// `path` is either absent, the old file, or complete — never half written.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    let mut name = path.to_path_buf().into_os_string();
+    name.push(".partial");
+    let tmp = PathBuf::from(name);
+    let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 /// The git commit of the source tree this binary was built from, with `-dirty` if tracked

@@ -14,7 +14,7 @@ pub(super) fn import_jetspin(input: &Path, out: &Path, conventions: &str, name: 
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    std::fs::write(out, &imp.text).map_err(|e| Error::io(out, e))?;
+    crate::output::write_atomic(out, imp.text.as_bytes())?;
     for n in &imp.notes {
         eprintln!("note: {n}");
     }

@@ -6,11 +6,10 @@
 //! with point data `frozen` (0/1) and `radius` (the local fibre radius `a_k = √(V_k/(π l_k))`,
 //! the nozzle radius for the nozzle point).
 
-use std::io::Write;
 use std::path::Path;
 
 use super::model::JetModel;
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 fn points(model: &JetModel, x: &[f64], t: f64) -> Vec<([f64; 3], bool, f64)> {
     let n = model.n();
@@ -35,7 +34,7 @@ pub fn write_xyz(path: &Path, model: &JetModel, x: &[f64], t: f64) -> Result<()>
         let el = if i == 0 { "N" } else if *frozen { "F" } else { "B" };
         s.push_str(&format!("{el} {:e} {:e} {:e}\n", p[0], p[1], p[2]));
     }
-    std::fs::File::create(path).and_then(|mut f| f.write_all(s.as_bytes())).map_err(|e| Error::io(path, e))
+    crate::output::write_atomic(path, s.as_bytes())
 }
 
 /// Write a legacy-VTK polyline of the jet at time `t`.
@@ -58,5 +57,5 @@ pub fn write_vtk(path: &Path, model: &JetModel, x: &[f64], t: f64) -> Result<()>
     for (_, _, a) in &pts {
         s.push_str(&format!("{a:e}\n"));
     }
-    std::fs::File::create(path).and_then(|mut f| f.write_all(s.as_bytes())).map_err(|e| Error::io(path, e))
+    crate::output::write_atomic(path, s.as_bytes())
 }

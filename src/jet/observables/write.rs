@@ -143,8 +143,7 @@ fn write_density(dir: &Path, d: &Density, complete: bool) -> Result<()> {
     c.close(complete)?;
     let path = dir.join("density.vtk");
     let io = |e| Error::io(&path, e);
-    let f = std::fs::File::create(&path).map_err(io)?;
-    let mut w = std::io::BufWriter::new(f);
+    let mut w: Vec<u8> = Vec::new();
     write!(
         w,
         "# vtk DataFile Version 3.0\njetsde bead density (probability per cell; inside {} outside {})\nBINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS {} {} {}\nORIGIN {} {} {}\nSPACING {} {} {}\nCELL_DATA {}\nSCALARS probability float 1\nLOOKUP_TABLE default\n",
@@ -155,5 +154,6 @@ fn write_density(dir: &Path, d: &Density, complete: bool) -> Result<()> {
         w.write_all(&((cnt as f64 / tot) as f32).to_be_bytes()).map_err(io)?;
     }
     w.write_all(b"\n").map_err(io)?;
-    w.flush().map_err(io)
+    // (The CSV above says whether the window is complete; the VTK is written whole.)
+    crate::output::write_atomic(&path, &w)
 }
