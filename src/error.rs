@@ -51,8 +51,10 @@ pub enum Error {
     /// permanent id and the block (`position`, `velocity`, `stress`), and, when diagnosed
     /// (`study::jet::diagnose::diagnose_failure`, which `jetsde run` calls), the largest force
     /// term at that bead in the last finite state and an estimated stable step.
-    #[error("{}", non_finite_message(*.t, *.h, *.step, *.bead, .block, *.value, .diagnosis))]
+    #[error("{}", non_finite_message(*.trajectory, *.t, *.h, *.step, *.bead, .block, *.value, .diagnosis))]
     NonFinite {
+        /// Trajectory index (its noise is fixed by it; 0 for a single run).
+        trajectory: u64,
         /// End of the step that diverged (s).
         t: f64,
         /// Its length (s).
@@ -130,8 +132,9 @@ pub struct FailureDiagnosis {
     pub stable_h: f64,
 }
 
-fn non_finite_message(t: f64, h: f64, step: u64, bead: u64, block: &str, value: f64, d: &Option<FailureDiagnosis>) -> String {
-    let mut m = format!("the jet's state became non-finite at t = {t:e} s (step {step}, h = {h:e} s): bead id {bead}, {block} = {value:e}");
+#[allow(clippy::too_many_arguments)]
+fn non_finite_message(trajectory: u64, t: f64, h: f64, step: u64, bead: u64, block: &str, value: f64, d: &Option<FailureDiagnosis>) -> String {
+    let mut m = format!("the jet's state (trajectory {trajectory}) became non-finite at t = {t:e} s (step {step}, h = {h:e} s): bead id {bead}, {block} = {value:e}");
     if let Some(d) = d {
         m += &format!("; largest force at that bead in the last finite state: {} ({:e} N)", d.term, d.force_n);
         if d.stable_h.is_finite() && d.stable_h > 0.0 {

@@ -210,3 +210,20 @@ fn a_killed_run_leaves_no_file_that_looks_finished() {
     assert!(std::fs::read_to_string(&partial).unwrap().lines().count() >= 3);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An ensemble whose trajectories diverge stops non-zero with the typed, diagnosed divergence
+/// naming the trajectory; its tables keep their `.partial` names.
+#[test]
+fn a_diverging_ensemble_names_the_trajectory_and_the_force() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/jet_scenes/diverges.toml");
+    let dir = std::env::temp_dir().join(format!("jetsde-diverges-ens-{}", std::process::id()));
+    let out = jetsde().args(["ensemble", scene, "--trajectories", "2", "--scheme", "em", "--dt", "1e-6", "--until", "0.01", "--out"]).arg(&dir).output().unwrap();
+    assert!(!out.status.success(), "the diverging ensemble exited 0");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!e.contains("panicked"), "{e}");
+    for want in ["(trajectory ", "became non-finite", "largest force at that bead"] {
+        assert!(e.contains(want), "missing `{want}`: {e}");
+    }
+    assert!(!dir.join("summary.csv").exists() && dir.join("summary.csv.partial").exists(), "an incomplete summary must say so");
+    let _ = std::fs::remove_dir_all(&dir);
+}

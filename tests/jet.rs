@@ -519,10 +519,11 @@ fn a_divergence_is_a_typed_error_with_its_bead_and_term() {
     let sc = Scene::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/jet_scenes/diverges.toml")).unwrap();
     let c = cfg(SchemeName::Em, 1e-6, 0.01, 317);
     let e = run::run(&sc, &c, None, &|_| {}).expect_err("the scene diverges");
-    let Error::NonFinite { t, h, step, bead, block, value, diagnosis: None } = e else { panic!("not an undiagnosed NonFinite: {e}") };
+    let Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis: None } = e else { panic!("not an undiagnosed NonFinite: {e}") };
     assert!(!value.is_finite() && ["position", "velocity", "stress"].contains(&block), "{block} = {value}");
+    assert_eq!(trajectory, 0);
     assert!((t - step as f64 * h).abs() < 1e-9 * t, "t = {t:e} is not step {step} × h = {h:e}");
-    let e = jetsde::study::jet::diagnose::diagnose_failure(&sc, &c, Error::NonFinite { t, h, step, bead, block, value, diagnosis: None });
+    let e = jetsde::study::jet::diagnose::diagnose_failure(&sc, &c, Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis: None });
     let Error::NonFinite { bead: b2, step: s2, diagnosis: Some(d), .. } = e else { panic!("not diagnosed: {e}") };
     assert_eq!((b2, s2), (bead, step));
     assert!(jetsde::jet::model::Terms::NAMES.contains(&d.term), "{}", d.term);

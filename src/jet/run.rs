@@ -590,7 +590,7 @@ fn run_on_worker(
             }
         }
     }
-    let stats = status.map_err(|e| name_bead(&model, e))?;
+    let stats = status.map_err(|e| name_bead(&model, cfg.trajectory, e))?;
     rec.finish_files()?;
     let first_hit = rec.first_hit;
     if matches!(cfg.stop, Stop::FirstHit { .. }) && first_hit.is_none() {
@@ -629,12 +629,12 @@ fn run_on_worker(
 /// model still has the bead set of the step that diverged: the check comes before the
 /// events). Undiagnosed: `study::jet::diagnose::diagnose_failure` adds the force term and a
 /// stable step.
-fn name_bead(model: &JetModel, e: Error) -> Error {
+fn name_bead(model: &JetModel, trajectory: u64, e: Error) -> Error {
     let Error::Diverged { t, h, step, component: i, value } = e else { return e };
     let n = model.n();
     let (block, k) = if i < 3 * n { ("position", i / 3) } else if i < 6 * n { ("velocity", (i - 3 * n) / 3) } else { ("stress", i - 6 * n) };
     match model.beads.id.get(k) {
-        Some(&bead) => Error::NonFinite { t, h, step, bead, block, value, diagnosis: None },
+        Some(&bead) => Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis: None },
         None => Error::Diverged { t, h, step, component: i, value },
     }
 }

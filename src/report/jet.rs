@@ -54,9 +54,9 @@ pub fn ensemble_meta(out: &Path, file: &str, sc: &Scene, cfg: &RunConfig, until:
 /// tell a failed run from a finished one (which writes `result.json` instead).
 pub fn error_file(out: &Path, e: &Error) -> Result<()> {
     let mut v = serde_json::json!({ "status": "failed", "message": e.to_string() });
-    if let Error::NonFinite { t, h, step, bead, block, value, diagnosis } = e {
+    if let Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis } = e {
         v["non_finite"] = serde_json::json!({
-            "t": t, "h": h, "step": step, "bead": bead, "block": block,
+            "trajectory": trajectory, "t": t, "h": h, "step": step, "bead": bead, "block": block,
             "value": value.to_string(), "diagnosis": diagnosis,
         });
     }

@@ -544,7 +544,7 @@ pub fn guarded(scene: &crate::jet::scene::Scene, scheme: SchemeName, dt: f64, un
 /// is returned unchanged. Costs one more run up to the failure.
 pub fn diagnose_failure(scene: &crate::jet::scene::Scene, cfg: &crate::jet::run::RunConfig, e: Error) -> Error {
     use crate::jet::run::{Stop, run_guarded};
-    let Error::NonFinite { t, h, step, bead, block, value, diagnosis: None } = e else { return e };
+    let Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis: None } = e else { return e };
     let mut c = cfg.clone();
     c.stop = Stop::Time(t);
     c.series_file = None;
@@ -561,7 +561,7 @@ pub fn diagnose_failure(scene: &crate::jet::scene::Scene, cfg: &crate::jet::run:
         }
         _ => None,
     };
-    Error::NonFinite { t, h, step, bead, block, value, diagnosis }
+    Error::NonFinite { trajectory, t, h, step, bead, block, value, diagnosis }
 }
 
 #[cfg(test)]

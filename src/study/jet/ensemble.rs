@@ -171,7 +171,8 @@ pub fn ensemble_with(scene: &Scene, cfg: &RunConfig, trajectories: u64, out: &Pa
                 w.row([i.to_string(), num(f.t_first), num(f.v_jet), num(f.lambda), num(f.tortuosity), num(f.y), num(f.z), num(phase), num(f.v_jet_x), num(f.t_any)])?;
                 w.flush()
             };
-            let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit, None)?;
+            // A divergence is diagnosed by a guarded re-run of this trajectory (only then).
+            let (r, _, _) = run_inner(&scene_run, &c, None, &|_| {}, &write_hit, None).map_err(|e| super::diagnose::diagnose_failure(&scene_run, &c, e))?;
             if let (Some(w), Some(s)) = (&stat_csv, &r.stationary) {
                 let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
                 w.row([i.to_string(), num(s.theta_full_deg.mean_or_nan()), num(s.theta_paper_deg.mean_or_nan()), num(s.lambda.mean_or_nan()), num(s.tortuosity.mean_or_nan()), num(s.tortuosity_collector.mean_or_nan()), s.lambda.n.to_string()])?;
