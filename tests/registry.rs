@@ -97,3 +97,39 @@ fn noise_refusals_list_the_schemes_that_apply() {
     }
     assert!(e.contains("additive") && e.contains("diagonal"), "{e}");
 }
+
+/// Diagonal noise with m ≠ d (SciML's "scalar noise" written as diagonal: m = 1 on a 2-D
+/// state) is refused by every scheme at build time, naming the dimensions and what to do,
+/// instead of Platen 1.5 indexing past the noise (a panic) and EM leaving component 1 without
+/// noise (a silent wrong answer).
+#[test]
+fn diagonal_noise_of_the_wrong_width_is_refused_not_run() {
+    use jetsde::sde::{LinearDiagonalNoise, Sde};
+    struct Scalar2 {
+        noise: LinearDiagonalNoise,
+    }
+    impl Sde for Scalar2 {
+        type Diffusion = LinearDiagonalNoise;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+            out[0] = -x[0];
+            out[1] = -x[1];
+        }
+        fn diffusion(&self) -> &LinearDiagonalNoise {
+            &self.noise
+        }
+    }
+    let model = Scalar2 { noise: LinearDiagonalNoise { mu: vec![0.5] } };
+    let mut n = 0;
+    for name in SchemeName::EVERY {
+        let e = match scheme::build(&model, name, "scalar2") {
+            Ok(_) => panic!("{name} built on diagonal noise with m = 1, d = 2"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains("m = 1") && e.contains("d = 2") && e.contains("general"), "{name}: {e}");
+        n += 1;
+    }
+    assert!(n >= 10, "{n} schemes tried");
+}

@@ -672,6 +672,18 @@ impl<M: Sde> NoiseVisitor<M> for Builder {
 /// [`crate::catalogue::TestProblem`] is): a model's own row recognises its model by type. A
 /// model that shares data with others holds it in an `Arc`.
 pub fn build<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
+    // Diagonal noise promises one Wiener component per state component; a model that
+    // declares it with another m would make a scheme index past its noise (Platen 1.5
+    // panicked) or leave components without noise (EM ran silently wrong).
+    let (d, m) = (model.dim(), model.diffusion().noise_dim());
+    if model.diffusion().kind() == crate::sde::NoiseKind::Diagonal && m != d {
+        return Err(Error::invalid(
+            format!("the noise of `{problem}`"),
+            format!("diagonal with m = {m} Wiener components on a state of dimension d = {d}"),
+            "diagonal noise needs m = d (component k driven by W_k alone); noise shared by several components \
+             (e.g. scalar noise, m = 1) is general noise: declare it with a general diffusion",
+        ));
+    }
     let facts = SchemeFacts { name: name.as_str(), drift_implicit: matches!(name.step_class(), StepClass::DriftImplicit(_)) };
     let built = match (model.refuses(&facts), name) {
         (Some(reason), _) => Err(incompatible(name, &reason)),
