@@ -198,6 +198,8 @@ const CLI: &[(&[&str], &[&str])] = &[
     (&["convergence", "--problem", "ou", "--schemes", "em", "--steps", "8", "--out", "OUT"], &["invalid --steps = [8]: give at least two positive step counts"]),
     (&["convergence", "--problem", "ou", "--schemes", "em", "--ci-rel", "2", "--out", "OUT"], &["invalid --ci-rel = 2: must be in (0, 1)"]),
     (&["work-precision", "--problem", "ou", "--schemes", "em", "--repeats", "0", "--out", "OUT"], &["invalid --repeats/--timing-paths = 0/200: both must be at least 1"]),
+    (&["work-precision", "--problem", "ou", "--schemes", "em", "--steps", "8", "--adaptive", "--out", "OUT"], &["invalid --steps = [8]: give at least two positive step counts"]),
+    (&["work-precision", "--problem", "ou", "--schemes", "em", "--paths", "1", "--adaptive", "--out", "OUT"], &["invalid --paths = 1: need at least 2"]),
     (&["import-jetspin", "missing-input.dat", "-o", "OUT/scene.toml"], &["I/O error on `missing-input.dat`: No such file or directory"]),
     (&["import-jetspin", "INPUT3", "--conventions", "jetspin-9", "-o", "OUT/scene.toml"], &["unknown convention set `jetspin-9`; valid: jetspin-1.20, jetspin-1.21, physical"]),
 ];

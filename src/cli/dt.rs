@@ -189,10 +189,10 @@ pub(super) fn adaptive_work_precision(c: &Common, tols: &[f64], estimator: &str,
     let start = Instant::now();
     let problem = crate::study::problem(c.problem()?)?;
     let schemes = parse_schemes(&c.schemes)?;
-    if schemes.is_empty() {
-        return Err(Error::invalid("--schemes", "", "name at least one scheme"));
-    }
     let steps = c.steps.clone().unwrap_or_else(|| problem.info().default_steps.to_vec());
+    // The checks of the fixed-step study (they ran before this branch when the command line
+    // still did them itself).
+    crate::report::convergence::check(&*problem, &schemes, &steps, c.paths())?;
     let mut cfg = AdaptiveWpConfig::new(schemes.clone(), steps.clone(), tols.to_vec(), c.paths(), c.seed);
     cfg.adaptive.estimator = Estimator::parse(estimator)?;
     cfg.timing_paths = timing_paths.min(c.paths());

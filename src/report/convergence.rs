@@ -53,9 +53,10 @@ pub struct ConvergencePlan {
     pub out: PathBuf,
 }
 
-/// Checks shared by both studies: at least one scheme, each one applicable, at least two
-/// positive step counts and two paths.
-fn check(problem: &dyn Problem, schemes: &[SchemeName], steps: &[u64], paths: usize) -> Result<()> {
+/// Checks shared by the studies of a catalogue problem (convergence, work–precision fixed and
+/// adaptive): at least one scheme, each one applicable, at least two positive step counts and
+/// two paths.
+pub(crate) fn check(problem: &dyn Problem, schemes: &[SchemeName], steps: &[u64], paths: usize) -> Result<()> {
     if schemes.is_empty() {
         return Err(Error::invalid("--schemes", "", "name at least one scheme"));
     }
