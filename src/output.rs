@@ -24,12 +24,8 @@ impl CsvOut {
     /// earlier run is removed, so that it cannot pass for this run's.
     pub fn create(path: impl AsRef<Path>, header: &[&str]) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let mut name = path.clone().into_os_string();
-        name.push(".partial");
-        let partial = PathBuf::from(name);
-        if path.exists() {
-            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-        }
+        let partial = partial_path(&path);
+        remove_stale(&path)?;
         let f = File::create(&partial).map_err(|e| Error::io(&partial, e))?;
         let mut c = CsvOut { path, partial, w: BufWriter::new(f) };
         c.row(header.iter().map(|s| s.to_string()))?;
@@ -62,6 +58,22 @@ impl CsvOut {
     }
 }
 
+/// `NAME.partial`, the name of `NAME` while it is being written.
+fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.to_path_buf().into_os_string();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+/// Remove a complete `path` left by an earlier run, if any, so that it cannot pass for the
+/// output of the run now writing (or failing to write) it.
+pub fn remove_stale(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
+        _ => Ok(()),
+    }
+}
+
 /// Format a float for CSV (full precision, `NaN`/`inf` spelled out).
 pub fn num(v: f64) -> String {
     if v.is_finite() { format!("{v:e}") } else if v.is_nan() { "NaN".into() } else if v > 0.0 { "inf".into() } else { "-inf".into() }
@@ -76,10 +88,7 @@ pub fn write_json(path: impl AsRef<Path>, value: &serde_json::Value) -> Result<(
 /// Write `bytes` to `path` atomically: into `path.partial`, synced, then renamed, so that
 /// `path` is either absent, the old file, or complete — never half written.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write as _;
-    let mut name = path.to_path_buf().into_os_string();
-    name.push(".partial");
-    let tmp = PathBuf::from(name);
+    let tmp = partial_path(path);
     let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
     f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))

@@ -510,10 +510,7 @@ fn run_scene(
     // A finished run writes result.json, a failed one error.json: neither may be left over from
     // an earlier run into the same directory.
     for f in ["result.json", "error.json"] {
-        let p = out.join(f);
-        if p.exists() {
-            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
-        }
+        crate::output::remove_stale(&out.join(f))?;
     }
     let end = match cfg.stop {
         run::Stop::FirstHit { max_time } => max_time,
