@@ -1,14 +1,22 @@
-//! Brownian increments `(ΔW, ΔZ)` per second: fixed grid vs exact Brownian tree.
+//! Brownian increments `(ΔW, ΔZ)`: fixed grid, exact tree at fixed steps, and the path store
+//! at adaptive steps, per step of a run.
 //!
-//! For m = 1 and m = 300 Wiener components (keys 0..m), each iteration is one
-//! `increment(t_k, t_{k+1}, dw, Some(dz))` call over one step `1/n` of `[0, 1]`, so it
-//! produces `m` component-increments (the criterion throughput):
+//! For m = 1, 300 and 495 Wiener components (keys 0..m; 495 = the jet's 3n at n = 165), each
+//! iteration is one *accepted step* over `[0, 1]` on a lattice of `n = 2^16` cells, with `ΔZ`
+//! requested (the criterion throughput is `m` component-increments):
 //!
-//! - `grid`: `GridPath` with cell `1/n` (n = 1024), sequential unit-cell queries;
-//! - `tree-seq/depth=L`: `BrownianTree` on `TreeSpec::for_step_counts(0, 1, &[2^L], 0)`,
-//!   queries of consecutive leaf steps `k = 0, 1, 2, …` (wrapping at `n`);
-//! - `tree-rand/depth=L`: the same tree, steps in a fixed random order (all `n` step indices
-//!   shuffled once, outside the timed loop), so the per-component descent cache rarely helps.
+//! - `grid`: `GridPath` with cell `1/n`, sequential one-cell steps `k = 0, 1, 2, …`;
+//! - `tree-fixed`: `BrownianTree` (1 root, depth 16), the same sequential one-cell steps;
+//! - `store-fixed`: `BridgedTree` on that tree, the same steps each followed by `advance` (what
+//!   a jet run on `--path tree` does at fixed steps);
+//! - `store-adaptive`: `BridgedTree`, steps of irregular off-lattice length (1.37 cells on
+//!   average, cycling through 0.61–2.3 cells) followed by `advance`, as an adaptive run asks;
+//! - `store-adaptive-rej`: the same, but every fourth step is first tried at twice its length
+//!   and rejected (no `advance`) before the accepted one: two queries per such step;
+//! - `tree-rand`: the tree queried at one-cell steps in a fixed random order (worst case of
+//!   the descent cache; all step indices shuffled once outside the timed loop).
+//!
+//! The path is called through `&mut dyn BrownianPath`, as `solve` does.
 //!
 //! Run: `cargo bench --bench brownian -- --noplot`
 
@@ -18,10 +26,12 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use jetsde::brownian::rng::trajectory_key;
-use jetsde::brownian::{BrownianPath, BrownianTree, GridPath, TreeSpec};
+use jetsde::brownian::{BridgedTree, BrownianPath, BrownianTree, GridPath, TreeSpec};
 
-const GRID_STEPS: u64 = 1024;
-const DEPTHS: [u32; 2] = [10, 16];
+const DEPTH: u32 = 16;
+const CELLS: u64 = 1 << DEPTH;
+/// Adaptive step lengths in cells (mean 1.37): off the lattice, never a whole cell.
+const ADAPTIVE: [f64; 8] = [1.13, 0.61, 2.3, 1.71, 0.87, 1.49, 1.05, 1.8];
 
 /// Fisher–Yates shuffle of `0..n` with a fixed SplitMix64 stream (setup only).
 fn shuffled(n: u64) -> Vec<u64> {
@@ -38,64 +48,84 @@ fn shuffled(n: u64) -> Vec<u64> {
     v
 }
 
-/// Time one `increment` per iteration over step `order[i]` (cycling through `order`).
-fn bench_path(
-    b: &mut criterion::Bencher<'_>,
-    path: &mut dyn BrownianPath,
-    n: u64,
-    order: Option<&[u64]>,
-    dw: &mut [f64],
-    dz: &mut [f64],
-) {
-    let nf = n as f64;
+struct Buf {
+    dw: Vec<f64>,
+    dz: Vec<f64>,
+}
+
+impl Buf {
+    fn query(&mut self, path: &mut dyn BrownianPath, t0: f64, t1: f64) {
+        path.increment(black_box(t0), black_box(t1), &mut self.dw, Some(&mut self.dz))
+            .expect("query inside the path's span");
+        black_box((&self.dw, &self.dz));
+    }
+}
+
+/// One-cell steps, sequential or in `order`, `advance` after each if `store` (a pass that
+/// wraps to 0 is a new solve: the store forgets its revealed points by itself).
+fn bench_cells(b: &mut criterion::Bencher<'_>, path: &mut dyn BrownianPath, order: Option<&[u64]>, store: bool, buf: &mut Buf) {
+    let nf = CELLS as f64;
     let mut i = 0u64;
     b.iter(|| {
-        let k = match order {
-            Some(o) => o[i as usize],
-            None => i,
-        };
-        let t0 = k as f64 / nf;
-        let t1 = (k + 1) as f64 / nf;
-        path.increment(black_box(t0), black_box(t1), &mut *dw, Some(&mut *dz))
-            .expect("query on the lattice");
-        black_box((&*dw, &*dz));
-        i += 1;
-        if i == n {
-            i = 0;
+        let k = order.map_or(i, |o| o[i as usize]);
+        let (t0, t1) = (k as f64 / nf, (k + 1) as f64 / nf);
+        buf.query(path, t0, t1);
+        if store {
+            path.advance(t1);
         }
+        i = (i + 1) % CELLS;
+    });
+}
+
+/// Adaptive steps of `ADAPTIVE` lengths; with `reject`, every fourth step is first tried at
+/// twice its length and rejected.
+fn bench_adaptive(b: &mut criterion::Bencher<'_>, path: &mut dyn BrownianPath, reject: bool, buf: &mut Buf) {
+    let cell = 1.0 / CELLS as f64;
+    let mut t = 0.0f64;
+    let mut i = 0usize;
+    b.iter(|| {
+        let h = ADAPTIVE[i % ADAPTIVE.len()] * cell;
+        if t + 2.0 * h >= 1.0 {
+            t = 0.0; // a new solve from 0 (the store forgets its revealed points)
+        }
+        if reject && i % 4 == 3 {
+            buf.query(path, t, t + 2.0 * h);
+        }
+        buf.query(path, t, t + h);
+        t += h;
+        path.advance(t);
+        i += 1;
     });
 }
 
 fn brownian(c: &mut Criterion) {
     let traj = trajectory_key(42, 0);
-    for &m in &[1usize, 300] {
+    let spec = TreeSpec::for_step_counts(0.0, 1.0, &[CELLS], 0).unwrap();
+    assert_eq!((spec.roots, spec.depth), (1, DEPTH));
+    for &m in &[1usize, 300, 495] {
         let keys: Vec<u64> = (0..m as u64).collect();
-        let mut dw = vec![0.0; m];
-        let mut dz = vec![0.0; m];
+        let mut buf = Buf { dw: vec![0.0; m], dz: vec![0.0; m] };
         let mut group = c.benchmark_group(format!("brownian/m={m}"));
         group.throughput(Throughput::Elements(m as u64));
 
-        let mut grid = GridPath::new(0.0, 1.0 / GRID_STEPS as f64, traj, &keys).unwrap();
-        group.bench_function(BenchmarkId::from_parameter("grid"), |b| {
-            bench_path(b, &mut grid, GRID_STEPS, None, &mut dw, &mut dz)
-        });
+        let mut grid = GridPath::new(0.0, 1.0 / CELLS as f64, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("grid"), |b| bench_cells(b, &mut grid, None, false, &mut buf));
 
-        for depth in DEPTHS {
-            let n = 1u64 << depth;
-            let spec = TreeSpec::for_step_counts(0.0, 1.0, &[n], 0).unwrap();
-            assert_eq!((spec.roots, spec.depth), (1, depth));
+        let mut tree = BrownianTree::new(spec, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("tree-fixed"), |b| bench_cells(b, &mut tree, None, false, &mut buf));
 
-            let mut tree = BrownianTree::new(spec, traj, &keys).unwrap();
-            group.bench_function(BenchmarkId::from_parameter(format!("tree-seq/depth={depth}")), |b| {
-                bench_path(b, &mut tree, n, None, &mut dw, &mut dz)
-            });
+        let mut store = BridgedTree::new(spec, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("store-fixed"), |b| bench_cells(b, &mut store, None, true, &mut buf));
 
-            let order = shuffled(n);
-            let mut tree = BrownianTree::new(spec, traj, &keys).unwrap();
-            group.bench_function(BenchmarkId::from_parameter(format!("tree-rand/depth={depth}")), |b| {
-                bench_path(b, &mut tree, n, Some(&order), &mut dw, &mut dz)
-            });
-        }
+        let mut store = BridgedTree::new(spec, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("store-adaptive"), |b| bench_adaptive(b, &mut store, false, &mut buf));
+
+        let mut store = BridgedTree::new(spec, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("store-adaptive-rej"), |b| bench_adaptive(b, &mut store, true, &mut buf));
+
+        let order = shuffled(CELLS);
+        let mut tree = BrownianTree::new(spec, traj, &keys).unwrap();
+        group.bench_function(BenchmarkId::from_parameter("tree-rand"), |b| bench_cells(b, &mut tree, Some(&order), false, &mut buf));
         group.finish();
     }
 }

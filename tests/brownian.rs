@@ -1319,3 +1319,109 @@ fn coarse_lattice_does_not_round_nearby_times() {
     let t3 = 3.0 * h; // 0.30000000000000004
     assert!(tree.increment(t3, t3 + h, &mut w, Some(&mut z)).is_ok());
 }
+
+// ---------------------------------------------------------------------------------------------
+// Claim: changing the components keeps the path; a tree's depth does not change its values.
+// ---------------------------------------------------------------------------------------------
+
+/// Answers of `p` to a fixed mixed sequence of lattice intervals (the leaf before `from`, which
+/// a walk ending there left cached, sequential leaves, a random jump, composite intervals), as
+/// bit patterns.
+fn lattice_answers(p: &mut dyn BrownianPath, spec: &TreeSpec, from: u64) -> Vec<Vec<u64>> {
+    let ivs = [(from - 1, from), (from, from + 1), (from + 1, from + 2), (from + 2, from + 9), (3, 4), (from + 9, from + 10), (0, cells(spec))];
+    ivs.iter().map(|&(a, b)| inc_bits(p, tt(spec, a), tt(spec, b))).collect()
+}
+
+/// A tree whose keys change between queries (beads inserted and removed in order, then a
+/// permutation) answers every later query bit for bit as a tree built with the new keys: the
+/// values it keeps for staying components and computes for new ones are the pure values.
+#[test]
+fn tree_set_keys_keeps_values() {
+    let spec = TreeSpec { t0: 0.0, t1: 2.0, roots: 2, depth: 12 };
+    let old: Vec<u64> = (0..30).collect();
+    let changes: [Vec<u64>; 4] = [
+        (0..30).filter(|k| k % 7 != 3).chain([100, 101, 102]).collect(), // removed, appended
+        [200].into_iter().chain(0..30).collect(),                         // prepended
+        (0..12).chain([300, 301]).chain(12..30).collect(),                // inserted mid-way
+        (0..30).rev().collect(),                                          // permuted
+    ];
+    for (i, new) in changes.iter().enumerate() {
+        let key = trajectory_key(41, i as u64);
+        let mut tree = BrownianTree::new(spec, key, &old).unwrap();
+        // Walk sequential leaves so the cache holds a deep chain, then change the keys.
+        for k in 500..520 {
+            inc_bits(&mut tree, tt(&spec, k), tt(&spec, k + 1));
+        }
+        tree.set_keys(new);
+        let mut fresh = BrownianTree::new(spec, key, new).unwrap();
+        assert_eq!(lattice_answers(&mut tree, &spec, 520), lattice_answers(&mut fresh, &spec, 520), "change {i}");
+    }
+}
+
+/// Issue 19 (point 4): two trees of one seed over the same span and roots, built to depths 6 and
+/// 14, answer every interval of the shallow tree's lattice bit for bit alike (a node's key and
+/// scale depend on its level and index only), in any query order.
+#[test]
+fn shallow_and_deep_trees_agree_on_the_shallow_lattice() {
+    let shallow = TreeSpec { t0: 0.0, t1: 3.0, roots: 3, depth: 6 };
+    let deep = TreeSpec { depth: 14, ..shallow };
+    let keys = [1u64, 2, 99];
+    let n = cells(&shallow);
+    for traj in 0..20 {
+        let key = trajectory_key(43, traj);
+        let mut a = BrownianTree::new(shallow, key, &keys).unwrap();
+        let mut b = BrownianTree::new(deep, key, &keys).unwrap();
+        for q in 0..200 {
+            let i = uniform_below(key, 2 * q, n);
+            let j = uniform_below(key, 2 * q + 1, n + 1);
+            let (i, j) = if i < j { (i, j) } else { (j, i + 1) };
+            let (t0, t1) = (tt(&shallow, i), tt(&shallow, j));
+            assert_eq!(inc_bits(&mut a, t0, t1), inc_bits(&mut b, t0, t1), "trajectory {traj}, [{t0}, {t1}]");
+        }
+    }
+}
+
+/// Off-lattice adaptive-like steps on a `BridgedTree` with an accepted time inside a leaf cell
+/// (`advance`), then `set_keys` drops component B and adds D: the staying components A and C go
+/// on bit for bit as on a store that only ever had them (the revealed points are kept, so
+/// `W(t)` at the current time is the one the last step ended on), and D's first increment from
+/// the off-lattice time has the exact law of methods.md §1.1.
+#[test]
+fn bridged_set_keys_keeps_the_path() {
+    use jetsde::brownian::BridgedTree;
+    let spec = TreeSpec { t0: 0.0, t1: 1.0, roots: 1, depth: 6 };
+    let steps = [0.0, 0.0131, 0.0203, 0.0377];
+    let after = [0.0377, 0.0401, 0.0659, 0.125];
+    let n = 100_000u64;
+    let mut d_first = Vec::with_capacity(n as usize);
+    for traj in 0..n {
+        let key = trajectory_key(47, traj);
+        let mut full = BridgedTree::new(spec, key, &[10, 11, 12]).unwrap();
+        let mut kept = BridgedTree::new(spec, key, &[10, 12]).unwrap();
+        let check = traj < 200;
+        for w in steps.windows(2) {
+            let a = inc_bits(&mut full, w[0], w[1]);
+            if check {
+                let b = inc_bits(&mut kept, w[0], w[1]);
+                assert_eq!([a[0], a[2], a[3], a[5]], [b[0], b[1], b[2], b[3]]);
+                kept.advance(w[1]);
+            }
+            full.advance(w[1]);
+        }
+        full.set_keys(&[10, 12, 13]);
+        for (s, w) in after.windows(2).enumerate() {
+            let a = inc_bits(&mut full, w[0], w[1]);
+            if check {
+                let b = inc_bits(&mut kept, w[0], w[1]);
+                assert_eq!([a[0], a[1], a[3], a[4]], [b[0], b[1], b[2], b[3]], "trajectory {traj}, step {s}");
+                kept.advance(w[1]);
+            }
+            if s == 0 {
+                d_first.push((f64::from_bits(a[2]), f64::from_bits(a[5])));
+            }
+            full.advance(w[1]);
+        }
+    }
+    // n = 1e5 samples: the 5-SE bands of check_pair_law are ≈ ±2.2 % on the second moments.
+    check_pair_law("new component after set_keys", after[1] - after[0], &d_first);
+}

@@ -38,19 +38,65 @@ pub fn midpoint_scaled(w: f64, hh: f64, z: f64, n: f64) -> Split {
 /// `ξ = ξ' + (ab/2)δ`, `H₁ = H₁' + (a²/12)δ`, `H₂ = H₂' + (b²/12)δ`; then
 /// `ΔW₁ = (a/h)ΔW + ξ`. `u` are three standard normals.
 pub fn split_at(h: f64, a: f64, w: f64, hh: f64, u: [f64; 3]) -> Split {
-    let b = h - a;
-    let xi_p = (a * b / h).sqrt() * u[0];
-    let h1_p = (a / 12.0).sqrt() * u[1];
-    let h2_p = (b / 12.0).sqrt() * u[2];
-    let l_p = 0.5 * h * xi_p + a * h1_p + b * h2_p;
-    let delta = (h * hh - l_p) / (h * h * h / 12.0);
-    let xi = xi_p + 0.5 * a * b * delta;
-    let h1 = h1_p + a * a / 12.0 * delta;
-    let h2 = h2_p + b * b / 12.0 * delta;
-    let w1 = a / h * w + xi;
-    Split {
-        left: (w1, h1),
-        right: (w - w1, h2),
+    SplitCoef::new(h, a).split(w, hh, u)
+}
+
+/// The coefficients of [`split_at`] for one `(h, a)`, which depend on the interval only: a path
+/// that splits every Wiener component at one time computes them once (the square roots and
+/// products are the same floats [`split_at`] computes, so the pieces are bit-identical).
+#[derive(Debug, Clone, Copy)]
+pub struct SplitCoef {
+    h: f64,
+    a: f64,
+    b: f64,
+    sd_xi: f64,
+    sd_h1: f64,
+    sd_h2: f64,
+    half_h: f64,
+    den: f64,
+    c_xi: f64,
+    c_h1: f64,
+    c_h2: f64,
+    a_over_h: f64,
+}
+
+impl SplitCoef {
+    /// Coefficients of the split of an interval of length `h` at `a ∈ (0, h)`.
+    #[inline]
+    pub fn new(h: f64, a: f64) -> Self {
+        let b = h - a;
+        SplitCoef {
+            h,
+            a,
+            b,
+            sd_xi: (a * b / h).sqrt(),
+            sd_h1: (a / 12.0).sqrt(),
+            sd_h2: (b / 12.0).sqrt(),
+            half_h: 0.5 * h,
+            den: h * h * h / 12.0,
+            c_xi: 0.5 * a * b,
+            c_h1: a * a / 12.0,
+            c_h2: b * b / 12.0,
+            a_over_h: a / h,
+        }
+    }
+
+    /// The split of `(ΔW, H) = (w, hh)` with the three standard normals `u` ([`split_at`]).
+    #[inline]
+    pub fn split(&self, w: f64, hh: f64, u: [f64; 3]) -> Split {
+        let xi_p = self.sd_xi * u[0];
+        let h1_p = self.sd_h1 * u[1];
+        let h2_p = self.sd_h2 * u[2];
+        let l_p = self.half_h * xi_p + self.a * h1_p + self.b * h2_p;
+        let delta = (self.h * hh - l_p) / self.den;
+        let xi = xi_p + self.c_xi * delta;
+        let h1 = h1_p + self.c_h1 * delta;
+        let h2 = h2_p + self.c_h2 * delta;
+        let w1 = self.a_over_h * w + xi;
+        Split {
+            left: (w1, h1),
+            right: (w - w1, h2),
+        }
     }
 }
 

@@ -1,8 +1,8 @@
 //! Arbitrary-time queries on an exact Brownian tree: the path store of methods.md §2.4, for
 //! adaptive steps and for retrying rejected steps on the *same* path.
 
-use super::bridge::{dz_of, split_at};
-use super::rng::{KeyedRng, combine};
+use super::bridge::{SplitCoef, dz_of};
+use super::rng::{KeyedRng, combine, combine_mixed, mix_field};
 use super::tree::{BrownianTree, TreeSpec};
 use super::{BrownianPath, chen_append};
 use crate::error::{Error, Result};
@@ -83,6 +83,34 @@ pub struct BridgedTree {
     tw: Vec<f64>,
     tz: Vec<f64>,
     splits: u64,
+    // Scratch of `set_keys` (swapped with `keys`, `w`, `hh`).
+    old_keys: Vec<u64>,
+    spare_w: Vec<f64>,
+    spare_hh: Vec<f64>,
+}
+
+/// Field of the split of piece `[a, b]` at `t`.
+#[inline]
+fn split_field(t: f64, a: f64, b: f64) -> u64 {
+    combine(combine(t.to_bits(), a.to_bits()), b.to_bits())
+}
+
+/// The exact split of a piece of length `len` with `(ΔW, H) = (w, hh)` at offset `a`, drawn
+/// from the component's hashed `key` and the split's `mix_field(field)` (`coef` =
+/// `SplitCoef::new(len, a)`, shared by the components): `(left, right)`.
+#[inline]
+fn split_piece(key: u64, mixed_field: u64, coef: &SplitCoef, len: f64, a: f64, w: f64, hh: f64) -> ((f64, f64), (f64, f64)) {
+    if a > 0.0 && len - a > 0.0 {
+        let mut rng = KeyedRng::new(combine_mixed(key, mixed_field));
+        let u = [rng.normal(), rng.normal(), rng.normal()];
+        let s = coef.split(w, hh, u);
+        (s.left, s.right)
+    } else if a > 0.0 {
+        // The point is within round-off of the piece's end: the right piece is empty.
+        ((w, hh), (0.0, 0.0))
+    } else {
+        ((0.0, 0.0), (w, hh))
+    }
 }
 
 /// Pieces reserved up front (a step attempt reveals at most two points).
@@ -114,8 +142,13 @@ impl BridgedTree {
             tw: Vec::new(),
             tz: Vec::new(),
             splits: 0,
+            old_keys: Vec::new(),
+            spare_w: Vec::new(),
+            spare_hh: Vec::new(),
         };
         s.set_keys(keys);
+        s.w.reserve(RESERVE * keys.len());
+        s.hh.reserve(RESERVE * keys.len());
         Ok(s)
     }
 
@@ -219,11 +252,7 @@ impl BridgedTree {
         // `t` lies in a cell with no revealed point: take the cell from the tree, then split.
         let m = self.m();
         let slot = self.alloc_slot();
-        for c in 0..m {
-            let (w, h) = self.tree.leaf(c, k);
-            self.w[slot * m + c] = w;
-            self.hh[slot * m + c] = h;
-        }
+        self.tree.leaves(k, &mut self.w[slot * m..(slot + 1) * m], &mut self.hh[slot * m..(slot + 1) * m]);
         let piece = Piece {
             a: self.lattice_time(k),
             b: self.lattice_time(k + 1),
@@ -240,20 +269,11 @@ impl BridgedTree {
         let right = self.alloc_slot();
         let len = p.b - p.a;
         let a = t - p.a;
-        let field = combine(combine(t.to_bits(), p.a.to_bits()), p.b.to_bits());
+        let field = mix_field(split_field(t, p.a, p.b));
+        let coef = SplitCoef::new(len, a);
         for c in 0..m {
             let (w, hh) = (self.w[p.slot * m + c], self.hh[p.slot * m + c]);
-            let (l, r) = if a > 0.0 && len - a > 0.0 {
-                let mut rng = KeyedRng::new(combine(self.keys[c], field));
-                let u = [rng.normal(), rng.normal(), rng.normal()];
-                let s = split_at(len, a, w, hh, u);
-                (s.left, s.right)
-            } else if a > 0.0 {
-                // `t` is within round-off of the piece's end: the right piece is empty.
-                ((w, hh), (0.0, 0.0))
-            } else {
-                ((0.0, 0.0), (w, hh))
-            };
+            let (l, r) = split_piece(self.keys[c], field, &coef, len, a, w, hh);
             self.w[p.slot * m + c] = l.0;
             self.hh[p.slot * m + c] = l.1;
             self.w[right * m + c] = r.0;
@@ -262,6 +282,43 @@ impl BridgedTree {
         self.pieces[i].b = t;
         self.pieces.insert(i + 1, Piece { a: t, b: p.b, slot: right });
         self.splits += 1;
+    }
+
+    /// Component `c`'s values on the live pieces (into `spare_w`, `spare_hh`, `m` components
+    /// per slot), for a component that joins the path: per leaf cell holding pieces, the cell
+    /// from the tree is split at the pieces' ends in time order by the same keyed bridge as
+    /// [`Self::split`]. That is an exact sample of the component's path given its lattice
+    /// values (its own earlier sub-lattice points were never asked for).
+    fn fresh_component(&mut self, c: usize, m: usize) {
+        let key = self.keys[c];
+        let mut i = 0;
+        while i < self.pieces.len() {
+            let mid = 0.5 * (self.pieces[i].a + self.pieces[i].b);
+            let k = (((mid - self.t0) * self.scale).floor() as u64).min(self.cells - 1);
+            let (ca, cb) = (self.lattice_time(k), self.lattice_time(k + 1));
+            let (w, hh) = self.tree.leaf_uncached(c, k);
+            // The rest of the cell not yet handed to a piece: [cur_a, cb] with (cw, ch).
+            let (mut cur_a, mut cw, mut ch) = (ca, w, hh);
+            while i < self.pieces.len() && self.pieces[i].a < cb {
+                let p = self.pieces[i];
+                if p.a > cur_a {
+                    let (len, a) = (cb - cur_a, p.a - cur_a);
+                    let (_, r) = split_piece(key, mix_field(split_field(p.a, cur_a, cb)), &SplitCoef::new(len, a), len, a, cw, ch);
+                    (cur_a, cw, ch) = (p.a, r.0, r.1);
+                }
+                let v = if p.b < cb {
+                    let (len, a) = (cb - cur_a, p.b - cur_a);
+                    let (l, r) = split_piece(key, mix_field(split_field(p.b, cur_a, cb)), &SplitCoef::new(len, a), len, a, cw, ch);
+                    (cur_a, cw, ch) = (p.b, r.0, r.1);
+                    l
+                } else {
+                    (cw, ch)
+                };
+                self.spare_w[p.slot * m + c] = v.0;
+                self.spare_hh[p.slot * m + c] = v.1;
+                i += 1;
+            }
+        }
     }
 
     /// Drop the pieces that end at or before `s`.
@@ -279,22 +336,45 @@ impl BrownianPath for BridgedTree {
         self.keys.len()
     }
 
+    /// New components, keeping every revealed point: a component that stays (matched by key)
+    /// keeps its values on every piece, so the path a step saw up to the current time goes on
+    /// unchanged across a bead-set change; a new component gets an exact sample on the pieces
+    /// ([`Self::fresh_component`]). Buffers are re-laid in place (no allocation once grown).
     fn set_keys(&mut self, keys: &[u64]) {
         self.tree.set_keys(keys);
         let m = keys.len();
+        let m_old = self.keys.len();
+        std::mem::swap(&mut self.keys, &mut self.old_keys);
         self.keys.clear();
         self.keys
             .extend(keys.iter().map(|&k| combine(combine(self.traj_key, STORE_TAG), k)));
-        self.pieces.clear();
-        self.free.clear();
-        self.slots = 0;
-        self.w = Vec::with_capacity(RESERVE * m);
-        self.hh = Vec::with_capacity(RESERVE * m);
-        self.accepted = f64::NEG_INFINITY;
-        self.acc_w = vec![0.0; m];
-        self.acc_z = vec![0.0; m];
-        self.tw = vec![0.0; m];
-        self.tz = vec![0.0; m];
+        for v in [&mut self.acc_w, &mut self.acc_z, &mut self.tw, &mut self.tz] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        self.spare_w.clear();
+        self.spare_w.resize(self.slots * m, 0.0);
+        self.spare_hh.clear();
+        self.spare_hh.resize(self.slots * m, 0.0);
+        if !self.pieces.is_empty() {
+            // Components keep their order across a bead-set change: a forward scan finds each
+            // old key in O(1) amortised (a key not found ahead is sampled afresh).
+            let mut q0 = 0usize;
+            for c in 0..m {
+                match (q0..m_old).find(|&q| self.old_keys[q] == self.keys[c]) {
+                    Some(q) => {
+                        q0 = q + 1;
+                        for p in &self.pieces {
+                            self.spare_w[p.slot * m + c] = self.w[p.slot * m_old + q];
+                            self.spare_hh[p.slot * m + c] = self.hh[p.slot * m_old + q];
+                        }
+                    }
+                    None => self.fresh_component(c, m),
+                }
+            }
+        }
+        std::mem::swap(&mut self.w, &mut self.spare_w);
+        std::mem::swap(&mut self.hh, &mut self.spare_hh);
     }
 
     fn increment(&mut self, t0: f64, t1: f64, dw: &mut [f64], dz: Option<&mut [f64]>) -> Result<()> {
