@@ -1425,3 +1425,87 @@ fn bridged_set_keys_keeps_the_path() {
     // n = 1e5 samples: the 5-SE bands of check_pair_law are ≈ ±2.2 % on the second moments.
     check_pair_law("new component after set_keys", after[1] - after[0], &d_first);
 }
+
+/// Adaptive steps inside one coarse lattice cell (the adaptive jet runs' default: steps far
+/// shorter than the cell) bridge the cell's remaining piece once per step, hundreds of times
+/// in a chain: a deep step of the chain, and two adjacent ones, keep the exact law of
+/// methods.md §1.1, and the steps' ΔW add up to the cell's (a chain of splits loses nothing).
+#[test]
+fn chained_bridges_inside_one_cell_keep_the_law() {
+    use jetsde::brownian::BridgedTree;
+    let spec = TreeSpec { t0: 0.0, t1: 1.0, roots: 1, depth: 0 };
+    // Irregular steps of 0.0007–0.0029, as an adaptive controller takes them.
+    let hs: Vec<f64> = (0..400).map(|i| 0.0007 + 0.0022 * ((i * 37 % 101) as f64 / 100.0)).collect();
+    let (deep, n) = (300usize, 40_000u64);
+    let (mut a, mut b) = (Vec::with_capacity(n as usize), Vec::with_capacity(n as usize));
+    let mut worst = 0.0f64;
+    for traj in 0..n {
+        let mut p = BridgedTree::new(spec, trajectory_key(53, traj), &[3]).unwrap();
+        let mut t = 0.0;
+        let mut sum_w = 0.0;
+        for (i, &h) in hs.iter().enumerate() {
+            let s = inc1(&mut p, t, t + h);
+            sum_w += s.0;
+            if i == deep {
+                a.push(s);
+            } else if i == deep + 1 {
+                b.push(s);
+            }
+            t += h;
+            p.advance(t);
+        }
+        let rest = inc1(&mut p, t, 1.0).0;
+        let cell = inc1(&mut BridgedTree::new(spec, trajectory_key(53, traj), &[3]).unwrap(), 0.0, 1.0).0;
+        worst = worst.max((sum_w + rest - cell).abs());
+    }
+    // 4e4 samples: the 5-SE bands of check_pair_law are ≈ ±3.5 % on the second moments.
+    check_pair_law("step 300 of a chain", hs[deep], &a);
+    check_pair_law("step 301 of a chain", hs[deep + 1], &b);
+    check_adjacent_independent("steps 300|301", hs[deep], &a, hs[deep + 1], &b);
+    // 401 pieces of |ΔW| ≲ 0.2 summed: round-off ≲ 401·eps·Σ|ΔW| ≈ 1e-13.
+    assert!(worst < 1e-12, "chained pieces do not add up to the cell: {worst:e}");
+}
+
+/// A jet-like use of the path store: fixed steps of 1e-6 s on a lattice of cell 2^-15 s (≈ 30.5
+/// steps per cell, steps straddling cell ends), a bead (three components) added every twenty
+/// steps by `set_keys`, 1.5 ms. A component present throughout keeps Brownian increments: its
+/// ΔW summed over the run has variance T, and a late step has the law of methods.md §1.1.
+#[test]
+fn store_with_growing_keys_keeps_the_law() {
+    use jetsde::brownian::BridgedTree;
+    let cell = 1.0 / (1u64 << 15) as f64;
+    let spec = TreeSpec { t0: 0.0, t1: cell * 65536.0, roots: 1, depth: 16 };
+    let (h, steps, n) = (1e-6, 1_500usize, 1_500u64);
+    let mut totals = Vec::with_capacity(n as usize);
+    let mut late = Vec::with_capacity(n as usize);
+    let mut dw = Vec::new();
+    let mut dz = Vec::new();
+    for traj in 0..n {
+        let mut keys: Vec<u64> = vec![0, 1, 2];
+        let mut p = BridgedTree::new(spec, trajectory_key(59, traj), &keys).unwrap();
+        let mut total = 0.0;
+        for k in 0..steps {
+            let (t0, t1) = (k as f64 * h, (k + 1) as f64 * h);
+            dw.resize(keys.len(), 0.0);
+            dz.resize(keys.len(), 0.0);
+            p.increment(t0, t1, &mut dw, Some(&mut dz)).unwrap();
+            total += dw[0];
+            if k == steps - 1 {
+                late.push((dw[0], dz[0]));
+            }
+            p.advance(t1);
+            if k % 20 == 19 {
+                let id = keys.len() as u64 / 3;
+                keys.extend([3 * id, 3 * id + 1, 3 * id + 2]);
+                p.set_keys(&keys);
+            }
+        }
+        totals.push(total);
+    }
+    let t = steps as f64 * h;
+    // n = 1500 (the run costs n·steps·m): the 5-SE bands are ≈ ±18 % on second moments, enough
+    // to catch a redrawn or pinned path (the failure this guards against), not a few per cent.
+    // E[(ΣΔW)²] = T, Var of the square 2T²: SE = T·sqrt(2/n).
+    check("ΣΔW² over the run", mean(&totals, |w| w * w), t, t * (2.0 / n as f64).sqrt());
+    check_pair_law("last step", h, &late);
+}
