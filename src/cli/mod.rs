@@ -161,6 +161,27 @@ enum Command {
         /// Time-series interval in seconds with --series.
         #[arg(long, default_value_t = 1e-4, requires = "series", allow_hyphen_values = true)]
         print_every: f64,
+        /// Run only shard I of N (I/N, I from 0): the trajectories i with i mod N = I, with
+        /// the noise they have in the unsharded run. DIR gets their first_hit.csv,
+        /// stationary_trajectories.csv, series and impacts, each trajectory's record
+        /// (DIR/records/) and meta.json; `jetsde merge` makes the unsharded run's files from
+        /// all N shards. Run again into the same DIR, a shard skips the trajectories it finished.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Merge the shards of a sharded `ensemble` (run with --shard I/N) into the files one
+    /// unsharded run writes (byte for byte; DIR/meta.json lists the shards).
+    ///
+    /// Refuses shards of different scenes, versions, seeds, configurations or N, and a set
+    /// with a shard missing or given twice, naming the directory and what differs.
+    /// Example: jetsde merge out/shard-0 out/shard-1 --out out/merged
+    Merge {
+        /// Shard directories (one per shard, in any order).
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -361,10 +382,11 @@ pub fn main() -> std::process::ExitCode {
         Some(Command::ImportJetspin { input, out, conventions, name, drop_unsupported }) => {
             import::import_jetspin(&input, &out, &conventions, name.as_deref(), drop_unsupported)
         }
-        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, stepping, series, print_every, out }) => {
+        Some(Command::Ensemble { scene, trajectories, scheme, dt, until, seed, stepping, series, print_every, shard, out }) => {
             let series = series.then_some(print_every);
-            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, series, &out)
+            ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, series, shard.as_deref(), &out)
         }
+        Some(Command::Merge { shards, out }) => report::merge::merge(&shards, &out).map(|m| println!("{m}")),
     };
     match res {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -553,12 +575,13 @@ fn run_scene(
 
 
 #[allow(clippy::too_many_arguments)]
-fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, stepping: &dt::JetStepArgs, series: Option<f64>, out: &Path) -> Result<()> {
+fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f64>, until: &str, seed: Option<u64>, stepping: &dt::JetStepArgs, series: Option<f64>, shard: Option<&str>, out: &Path) -> Result<()> {
     use crate::jet::{run, scene::Scene};
     let start = Instant::now();
     if trajectories == 0 {
         return Err(Error::invalid("--trajectories", 0, "need at least 1"));
     }
+    let shard = study::shard::parse_flag(shard)?;
     let sc = Scene::load(scene)?;
     let mut cfg = run::RunConfig::from_scene(&sc, scheme, dt, Some(until), seed)?;
     stepping.apply(&mut cfg)?;
@@ -566,19 +589,34 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     if sc.spec.outputs.as_ref().is_some_and(|o| o.snapshots.is_some()) {
         eprintln!("note: [outputs.snapshots] is written by `jetsde run` only, not per ensemble trajectory");
     }
-    make_dir(out)?;
-    let pb = Progress::bar(trajectories, format!("{} x{}", sc.spec.name, trajectories));
     if let Some(p) = series {
         if !(p > 0.0 && p.is_finite()) {
             return Err(Error::invalid("--print-every", p, "must be a positive interval in seconds"));
         }
         cfg.print_every = p;
     }
+    make_dir(out)?;
     let opts = crate::study::jet::ensemble::EnsembleOutputs { series: series.is_some() };
+    if let Some(shard) = shard {
+        use crate::study::jet::ensemble::{ShardPlan, ensemble_shard, identity};
+        // A meta.json left by an earlier run must not mark this shard finished before it is.
+        crate::output::remove_stale(&out.join("meta.json"))?;
+        let plan = ShardPlan { shard, offset: 0, identity: identity(&sc, &cfg, trajectories, series).1 };
+        let mine = plan.trajectories(trajectories).len() as u64;
+        let pb = Progress::bar(mine, format!("{} shard {shard}", sc.spec.name));
+        let res = ensemble_shard(&sc, &cfg, trajectories, out, opts, &plan, &|| pb.inc(1));
+        pb.finish();
+        let records = res?;
+        report::jet::ensemble_meta(out, &scene.display().to_string(), &sc, &cfg, until, trajectories, series, Some(shard), start.elapsed().as_secs_f64())?;
+        let hits = records.iter().filter(|r| r.hit.is_some()).count();
+        println!("{}: shard {shard}: {mine} of {trajectories} trajectories ({hits} hit the collector) in {}; `jetsde merge` the {} shards", sc.spec.name, out.display(), shard.count);
+        return Ok(());
+    }
+    let pb = Progress::bar(trajectories, format!("{} x{}", sc.spec.name, trajectories));
     let res = crate::study::jet::ensemble::ensemble_with(&sc, &cfg, trajectories, out, opts, &|| pb.inc(1));
     pb.finish();
     let res = res?;
-    report::jet::ensemble_meta(out, &scene.display().to_string(), &sc, &cfg, until, trajectories, series, start.elapsed().as_secs_f64())?;
+    report::jet::ensemble_meta(out, &scene.display().to_string(), &sc, &cfg, until, trajectories, series, None, start.elapsed().as_secs_f64())?;
     let hits = &res.hits;
     let col = |f: fn(&run::FirstHit) -> f64| run::mean_sd(&hits.iter().map(|h| f(&h.1)).collect::<Vec<_>>());
     let (t, v, l, q) = (col(|f| f.t_first), col(|f| f.v_jet), col(|f| f.lambda), col(|f| f.tortuosity));

@@ -4,6 +4,7 @@
 pub mod convergence;
 pub mod dt;
 pub mod jet;
+pub mod merge;
 pub mod stability;
 
 use std::path::Path;

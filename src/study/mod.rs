@@ -9,6 +9,7 @@ pub mod dt;
 pub mod fit;
 pub mod jet;
 pub mod problem;
+pub mod shard;
 pub mod stability;
 pub mod strong;
 pub mod weak;

@@ -82,7 +82,10 @@ pub use super::outputs::{DensityTable, DepositionTable, FibreRadiusTable, Impact
 use crate::error::{Error, Result};
 use crate::output::{num, CsvOut};
 
+mod state;
 mod write;
+
+pub use state::ObservationsState;
 
 type V3 = nalgebra::Vector3<f64>;
 
