@@ -141,6 +141,22 @@ fn jetspin_cases() -> usize {
 
 /// Command-line flags: (arguments, message fragments). `SCENE` is a valid scene, `OUT` the
 /// case's output directory, `FILE` a regular file (so `FILE/out` cannot be created).
+/// Bad sweep files (`tests/bad_sweeps/`, the first line pins the message): run from their
+/// directory, so the message names the file as given.
+fn sweep_cases() -> usize {
+    let files = corpus("tests/bad_sweeps", "toml");
+    for p in &files {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let dir = scratch(&format!("sweep-{name}"));
+        let out = dir.join("out");
+        let expect = pinned(p, "# ");
+        let mut args = os(&["sweep", &name, "--out"]);
+        args.push(out.clone().into());
+        refused(&args, p.parent().unwrap(), &out, &dir, &[&expect, &name]);
+    }
+    files.len()
+}
+
 const CLI: &[(&[&str], &[&str])] = &[
     (&["run", "SCENE", "--until", "inf", "--out", "OUT"], &["invalid --until = inf: valid: first-hit, or a positive, finite end time in seconds"]),
     (&["run", "SCENE", "--until", "nan", "--out", "OUT"], &["invalid --until = nan: valid: first-hit"]),
@@ -179,6 +195,13 @@ const CLI: &[(&[&str], &[&str])] = &[
     (&["ensemble", "SCENE", "--trajectories", "2", "--dt", "nan", "--out", "OUT"], &["invalid --dt = NaN: must be a positive, finite time step"]),
     (&["ensemble", "SCENE", "--trajectories", "2", "--series", "--print-every", "0", "--out", "OUT"], &["invalid --print-every = 0: must be a positive interval in seconds"]),
     (&["ensemble", "SCENE", "--trajectories", "2", "--out", "FILE/out"], &["invalid --out = FILE/out: cannot create the output directory"]),
+    (&["ensemble", "SCENE", "--trajectories", "2", "--shard", "2/2", "--out", "OUT"], &["invalid --shard = 2/2: I must be below N (shards count from 0); give I/N with 0 <= I < N"]),
+    (&["ensemble", "SCENE", "--trajectories", "2", "--shard", "1of2", "--out", "OUT"], &["invalid --shard = 1of2: not of the form I/N"]),
+    (&["ensemble", "SCENE", "--trajectories", "2", "--shard", "0/0", "--out", "OUT"], &["invalid --shard = 0/0: N must be at least 1"]),
+    (&["sweep", "missing-sweep.toml", "--out", "OUT"], &["I/O error on `missing-sweep.toml`: No such file or directory"]),
+    (&["sweep", "missing-sweep.toml", "--shard", "3/2", "--out", "OUT"], &["invalid --shard = 3/2: I must be below N"]),
+    (&["merge", "FILE", "--out", "OUT"], &["invalid FILE = no meta.json: not a finished shard"]),
+    (&["merge", "missing-shard", "--out", "OUT"], &["invalid missing-shard = no meta.json: not a finished shard"]),
     (&["dt", "--problem", "ou", "--scheme", "em", "--tol", "0", "--out", "OUT"], &["invalid --tol = 0: must be a positive finite error"]),
     (&["dt", "--problem", "ou", "--scheme", "em", "--tol", "-1", "--out", "OUT"], &["invalid --tol = -1: must be a positive finite error"]),
     (&["dt", "--problem", "ou", "--scheme", "em", "--tol", "nan", "--out", "OUT"], &["invalid --tol = NaN: must be a positive finite error"]),
@@ -227,8 +250,9 @@ fn cli_cases() -> usize {
 /// One test for the three corpora, so that the total is counted where it is asserted.
 #[test]
 fn bad_inputs_are_refused_with_their_pinned_message() {
-    let (s, j, c) = (scene_cases(), jetspin_cases(), cli_cases());
-    eprintln!("bad-input corpus: {s} scenes, {j} JETSPIN inputs, {c} command lines");
+    let (s, j, c, w) = (scene_cases(), jetspin_cases(), cli_cases(), sweep_cases());
+    eprintln!("bad-input corpus: {s} scenes, {j} JETSPIN inputs, {c} command lines, {w} sweep files");
+    assert!(w >= 10, "{w} sweep files");
     // The counts guard against a corpus directory silently emptied or moved.
     assert!(s >= 80 && j >= 35 && c >= 50, "{s} scenes, {j} JETSPIN inputs, {c} command lines");
     assert!(s + j + c >= 60);

@@ -172,8 +172,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Merge the shards of a sharded `ensemble` (run with --shard I/N) into the files one
-    /// unsharded run writes (byte for byte; DIR/meta.json lists the shards).
+    /// Merge the shards of a sharded `ensemble` or `sweep` (run with --shard I/N) into the
+    /// files one unsharded run writes (byte for byte; DIR/meta.json lists the shards).
     ///
     /// Refuses shards of different scenes, versions, seeds, configurations or N, and a set
     /// with a shard missing or given twice, naming the directory and what differs.
@@ -182,6 +182,27 @@ enum Command {
         /// Shard directories (one per shard, in any order).
         #[arg(required = true)]
         shards: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Ensembles over a grid (or list) of scene parameters: one ensemble per point.
+    ///
+    /// The sweep file (TOML) names a base scene, the swept dotted scene keys and their values
+    /// ([[grid]] key/values, mode = "product" or "zip"; or keys = [...] and points = [[...]]),
+    /// the trajectories per point, until, observables and optionally scheme, dt and seed.
+    /// Writes DIR/sweep.csv (point, the swept keys, observable, unit, mean, sd, se, ci_low,
+    /// ci_high, trajectories; 95 % intervals), DIR/points/point_NNN/ (each point's ensemble
+    /// files), DIR/sweep_<observable>.svg (against the first key, a curve per value of the
+    /// others) and DIR/meta.json. Run again into the same DIR, finished points are reused.
+    /// Example: jetsde sweep experiments/sweeps/potential-flow.toml --out out/sweep
+    Sweep {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+        /// Run only shard I of N: the trajectories of global index point·trajectories + i
+        /// with index mod N = I (`jetsde merge` makes the unsharded sweep's files).
+        #[arg(long)]
+        shard: Option<String>,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -386,6 +407,7 @@ pub fn main() -> std::process::ExitCode {
             let series = series.then_some(print_every);
             ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, series, shard.as_deref(), &out)
         }
+        Some(Command::Sweep { sweep, shard, out }) => sweep_cmd(&sweep, shard.as_deref(), &out),
         Some(Command::Merge { shards, out }) => report::merge::merge(&shards, &out).map(|m| println!("{m}")),
     };
     match res {
@@ -634,3 +656,11 @@ fn ensemble(scene: &Path, trajectories: u64, scheme: Option<&str>, dt: Option<f6
     Ok(())
 }
 
+
+/// `jetsde sweep`.
+fn sweep_cmd(file: &Path, shard: Option<&str>, out: &Path) -> Result<()> {
+    let shard = study::shard::parse_flag(shard)?;
+    let sw = report::sweep::Sweep::load(file)?;
+    println!("{}", report::sweep::run(&sw, out, shard)?);
+    Ok(())
+}

@@ -156,6 +156,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<String> {
             write_json(out.join("meta.json"), &merged_meta(&shards, start.elapsed().as_secs_f64()))?;
             Ok(format!("merged {} shards: {} trajectories hit the collector; wrote {}", shards.len(), res.hits.len(), out.display()))
         }
-        other => Err(Error::invalid(shards[0].dir.join("meta.json").display().to_string(), format!("command {}", show(other.map(|s| Value::String(s.into())).as_ref())), "only shards of `jetsde ensemble` are merged")),
+        Some("sweep") => crate::report::sweep::merge(&shards, out, start),
+        other => Err(Error::invalid(shards[0].dir.join("meta.json").display().to_string(), format!("command {}", show(other.map(|s| Value::String(s.into())).as_ref())), "only shards of `jetsde ensemble` and `jetsde sweep` are merged")),
     }
 }

@@ -5,6 +5,7 @@ pub mod convergence;
 pub mod dt;
 pub mod jet;
 pub mod merge;
+pub mod sweep;
 pub mod stability;
 
 use std::path::Path;

@@ -1,0 +1,114 @@
+//! `jetsde sweep` (issue 18): a 3 × 3 sweep over the field potential and the air's flow
+//! speed, 4 trajectories a point, on the paper's case II with the collector at 2 cm (t_first
+//! ≈ 1.4 ms; 36 first-hit trajectories take a few seconds). Its table and figures; 4 shards
+//! merged are the unsharded sweep byte for byte; a sweep run again reuses its finished points
+//! and writes the same bytes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+mod csv_rows;
+use csv_rows::read_csv;
+
+fn jetsde() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_jetsde"))
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    let out = jetsde().args(args).output().unwrap();
+    assert!(out.status.success(), "jetsde {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+fn files(dir: &Path) -> Vec<PathBuf> {
+    fn walk(root: &Path, d: &Path, v: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() { walk(root, &p, v) } else { v.push(p.strip_prefix(root).unwrap().to_path_buf()) }
+        }
+    }
+    let mut v = Vec::new();
+    walk(dir, dir, &mut v);
+    v.sort();
+    v
+}
+
+/// The same files with the same bytes under `a` and `b`, every `meta.json` aside (run facts).
+fn assert_same_files(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "{} and {} hold different files", a.display(), b.display());
+    for f in fa.iter().filter(|f| f.file_name().unwrap() != "meta.json") {
+        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{} differs between {} and {}", f.display(), a.display(), b.display());
+    }
+}
+
+#[test]
+fn a_sweep_writes_its_table_and_figures_and_shards_merge_to_it() {
+    let dir = std::env::temp_dir().join(format!("jetsde-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml")).unwrap();
+    let short = src.replace("collector_distance_m = 0.16", "collector_distance_m = 0.02");
+    assert_ne!(short, src);
+    std::fs::write(dir.join("short.toml"), short).unwrap();
+    std::fs::write(
+        dir.join("sweep.toml"),
+        r#"scene = "short.toml"
+trajectories = 4
+until = "first-hit"
+dt = 1e-7
+observables = ["t_first", "lambda", "v_jet"]
+[[grid]]
+key = "forces.field.potential_v"
+values = [8.0e3, 9.0e3, 1.0e4]
+[[grid]]
+key = "air.velocity_m_s"
+values = [-5.0, -10.0, -15.0]
+"#,
+    )
+    .unwrap();
+    let d = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let sweep = d("sweep.toml");
+    let out = run(&["--threads", "2", "sweep", &sweep, "--out", &d("full")]);
+    // Not a terminal: progress lines, not bars.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("sweep: 100% (36/36 trajectories)"), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let rows = read_csv(&dir.join("full/sweep.csv"));
+    assert_eq!(rows.len(), 27, "9 points x 3 observables");
+    for (k, r) in rows.iter().enumerate() {
+        let p: usize = r["point"].parse().unwrap();
+        assert_eq!(p, k / 3);
+        // Product order, the first key outermost.
+        assert_eq!(r["forces.field.potential_v"], ["8e3", "9e3", "1e4"][p / 3]);
+        assert_eq!(r["air.velocity_m_s"], ["-5e0", "-1e1", "-1.5e1"][p % 3]);
+        assert_eq!(r["trajectories"], "4");
+        let f = |c: &str| r[c].parse::<f64>().unwrap();
+        assert!(f("ci_low") < f("mean") && f("mean") < f("ci_high"), "{r:?}");
+        // The interval is mean ± t(0.975, 3)·se, t = 3.182446.
+        assert!(((f("ci_high") - f("mean")) / f("se") - 3.182446).abs() < 1e-5, "{r:?}");
+        // The table repeats the point's own summary.csv.
+        let summary = read_csv(&dir.join(format!("full/points/point_{p:03}/summary.csv")));
+        let s = summary.iter().find(|s| s["observable"] == r["observable"]).unwrap();
+        assert_eq!(s["mean"], r["mean"]);
+    }
+    for o in ["t_first", "lambda", "v_jet"] {
+        let svg = std::fs::read_to_string(dir.join(format!("full/sweep_{o}.svg"))).unwrap();
+        for curve in ["air.velocity_m_s = -5e0", "air.velocity_m_s = -1e1", "air.velocity_m_s = -1.5e1"] {
+            assert!(svg.contains(curve), "sweep_{o}.svg lacks the curve {curve}");
+        }
+    }
+
+    // Four shards (each runs 9 of the 36 trajectories), merged in any order.
+    for i in 0..4 {
+        run(&["--threads", "1", "sweep", &sweep, "--shard", &format!("{i}/4"), "--out", &d(&format!("s{i}"))]);
+    }
+    run(&["merge", &d("s3"), &d("s1"), &d("s0"), &d("s2"), "--out", &d("merged")]);
+    assert_same_files(&dir.join("full"), &dir.join("merged"));
+
+    // Resume: a point and the table lost, the sweep run again recomputes that point only.
+    std::fs::remove_dir_all(dir.join("full/points/point_004")).unwrap();
+    std::fs::remove_file(dir.join("full/sweep.csv")).unwrap();
+    let out = run(&["--threads", "2", "sweep", &sweep, "--out", &d("full")]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("(8 finished points reused)"), "{}", String::from_utf8_lossy(&out.stdout));
+    assert_same_files(&dir.join("full"), &dir.join("merged"));
+}
