@@ -3,6 +3,7 @@
 mod dt;
 mod import;
 mod print;
+mod slurm;
 mod stability;
 
 use std::path::{Path, PathBuf};
@@ -207,6 +208,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Write Slurm batch scripts for a sharded ensemble (SCENE --trajectories T) or sweep
+    /// (SWEEP.toml): DIR/array.sbatch (a job array, one shard per task, --cpus-per-task
+    /// threads each), DIR/merge.sbatch (`jetsde merge` of the shards into DIR/merged) and
+    /// DIR/submit.sh, which submits the array and the merge with --dependency=afterok.
+    /// Example: jetsde slurm experiments/sweeps/potential-flow.toml --shards 16 --cpus-per-task 4 --time 04:00:00 --out runs/pf
+    Slurm(slurm::SlurmArgs),
     /// Inspect scene files.
     Scene {
         #[command(subcommand)]
@@ -407,6 +414,7 @@ pub fn main() -> std::process::ExitCode {
             let series = series.then_some(print_every);
             ensemble(&scene, trajectories, scheme.as_deref(), dt, &until, seed, &stepping, series, shard.as_deref(), &out)
         }
+        Some(Command::Slurm(a)) => slurm::run(&a),
         Some(Command::Sweep { sweep, shard, out }) => sweep_cmd(&sweep, shard.as_deref(), &out),
         Some(Command::Merge { shards, out }) => report::merge::merge(&shards, &out).map(|m| println!("{m}")),
     };

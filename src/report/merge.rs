@@ -78,16 +78,17 @@ pub fn read_shards(dirs: &[PathBuf], out: &Path) -> Result<Vec<ShardDir>> {
         }
     }
     let n = first.shard.count;
-    let mut seen: Vec<Option<&Path>> = vec![None; n as usize];
+    let mut seen: std::collections::BTreeMap<u64, &Path> = std::collections::BTreeMap::new();
     for s in &shards {
-        if let Some(prev) = seen[s.shard.index as usize] {
+        if let Some(prev) = seen.insert(s.shard.index, &s.dir) {
             return Err(Error::invalid(s.dir.display().to_string(), format!("shard {}", s.shard), format!("given twice: {} and {} are both shard {}", prev.display(), s.dir.display(), s.shard)));
         }
-        seen[s.shard.index as usize] = Some(&s.dir);
     }
-    let missing: Vec<String> = (0..n).filter(|&i| seen[i as usize].is_none()).map(|i| format!("{i}/{n}")).collect();
-    if !missing.is_empty() {
-        return Err(Error::invalid("merge", format!("{} of {n} shards", shards.len()), format!("missing shard(s) {}: run them with --shard and merge all {n}", missing.join(", "))));
+    if (seen.len() as u64) < n {
+        // The first few missing ones (N comes from a file: never a list of N entries).
+        let missing: Vec<String> = (0..n).filter(|i| !seen.contains_key(i)).take(8).map(|i| format!("{i}/{n}")).collect();
+        let more = if n - seen.len() as u64 > missing.len() as u64 { ", ..." } else { "" };
+        return Err(Error::invalid("merge", format!("{} of {n} shards", shards.len()), format!("missing shard(s) {}{more}: run them with --shard and merge all {n}", missing.join(", "))));
     }
     shards.sort_by_key(|s| s.shard.index);
     Ok(shards)
