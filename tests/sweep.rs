@@ -112,3 +112,32 @@ values = [-5.0, -10.0, -15.0]
     assert!(String::from_utf8_lossy(&out.stdout).contains("(8 finished points reused)"), "{}", String::from_utf8_lossy(&out.stdout));
     assert_same_files(&dir.join("full"), &dir.join("merged"));
 }
+
+/// The three ways to give points: a product (first axis outermost), a zip (values side by
+/// side) and an explicit list; each point's scene has its keys set.
+#[test]
+fn product_zip_and_list_give_the_points_they_say() {
+    use jetsde::report::sweep::{Sweep, value_text};
+    let dir = std::env::temp_dir().join(format!("jetsde-sweep-load-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/scenes/paper-case-2.toml");
+    let head = format!("scene = {:?}\ntrajectories = 2\n", scene.to_str().unwrap());
+    let grid = "[[grid]]\nkey = \"jet.viscosity_pa_s\"\nvalues = [1.0, 2.0]\n[[grid]]\nkey = \"air.velocity_m_s\"\nvalues = [-5.0, -10.0]\n";
+    let cases = [
+        ("product", format!("{head}{grid}"), vec![("1e0", "-5e0"), ("1e0", "-1e1"), ("2e0", "-5e0"), ("2e0", "-1e1")]),
+        ("zip", format!("{head}mode = \"zip\"\n{grid}"), vec![("1e0", "-5e0"), ("2e0", "-1e1")]),
+        ("list", format!("{head}keys = [\"jet.viscosity_pa_s\", \"air.velocity_m_s\"]\npoints = [[3.0, -1.0]]\n"), vec![("3e0", "-1e0")]),
+    ];
+    for (name, text, want) in cases {
+        let f = dir.join(format!("{name}.toml"));
+        std::fs::write(&f, text).unwrap();
+        let sw = Sweep::load(&f).unwrap();
+        let got: Vec<(String, String)> = sw.points.iter().map(|p| (value_text(&p[0]), value_text(&p[1]))).collect();
+        let want: Vec<(String, String)> = want.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect();
+        assert_eq!(got, want, "{name}");
+        for (p, sc) in sw.scenes.iter().enumerate() {
+            assert_eq!(value_text(&toml::Value::Float(sc.spec.jet.viscosity_pa_s)), got[p].0, "{name} point {p}");
+            assert_eq!(value_text(&toml::Value::Float(sc.spec.air.as_ref().unwrap().velocity_m_s)), got[p].1, "{name} point {p}");
+        }
+    }
+}
