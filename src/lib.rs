@@ -23,6 +23,7 @@ pub mod catalogue;
 pub mod cli;
 pub mod control;
 pub mod error;
+pub mod fnsde;
 pub mod jet;
 pub mod observe;
 pub mod output;

@@ -17,11 +17,14 @@
 pub enum NoiseKind {
     /// No noise at all: an ODE written as an SDE with zero Wiener components.
     None,
-    /// Constant diffusion matrix `B` (`d × m`), independent of `t` and `X`.
+    /// Additive noise: a diffusion matrix `B(t)` (`d × m`) independent of `X`; constant, or
+    /// a function of time ([`AdditiveNoise::time_dependent`]).
     Additive,
     /// `m = d` and `b^k` depends on `X^k` only, acting on component `k` only.
     Diagonal,
-    /// Anything else (state-dependent, non-diagonal); Euler–Maruyama only, Milstein for `m = 1`.
+    /// Anything else (state-dependent, non-diagonal `d × m`): Euler–Maruyama, stochastic Heun,
+    /// the drift-implicit EM family; Milstein where its correction needs no Lévy areas
+    /// (scalar noise `m = 1`, or noise declared commutative).
     General,
 }
 
@@ -210,6 +213,13 @@ pub trait Diffusion: Sync + Sized {
     /// Number of Wiener components `m`.
     fn noise_dim(&self) -> usize;
 
+    /// The state dimension `d` this diffusion was declared for, if it knows one (a `d × m`
+    /// matrix does; a column-sparse [`ConstantNoise`] does not). The registry refuses a model
+    /// whose [`Sde::dim`] differs, naming both shapes, instead of indexing past a buffer.
+    fn declared_dim(&self) -> Option<usize> {
+        None
+    }
+
     /// `out += Σ_j b^j(t, x) dw_j`.
     fn apply(&self, t: f64, x: &[f64], dw: &[f64], out: &mut [f64]);
 
@@ -232,23 +242,38 @@ pub trait NoiseVisitor<M: Sde> {
     fn diagonal(self, model: &M) -> Self::Output
     where
         M::Diffusion: DiagonalNoise + MilsteinCorrection;
-    /// General (state-dependent, non-diagonal) noise with the Milstein correction for
-    /// scalar noise; `scalar_only_milstein`: the correction is valid only for `m = 1`.
-    fn general(self, model: &M, scalar_only_milstein: bool) -> Self::Output
+    /// General (state-dependent, non-diagonal) noise. `milstein_valid`: whether the
+    /// diffusion's [`MilsteinCorrection`] is the true Milstein term for this model — it is for
+    /// scalar noise (`m = 1`) and for commutative noise (`L^{j1} b^{j2} = L^{j2} b^{j1}`), where
+    /// the double integrals reduce to `ΔW^{j1}ΔW^{j2}`; otherwise they need Lévy areas, which
+    /// no scheme here samples, and the Milstein schemes are refused.
+    fn general(self, model: &M, milstein_valid: bool) -> Self::Output
     where
         M::Diffusion: MilsteinCorrection;
 }
 
-/// Additive noise: a constant matrix `B`.
+/// Additive noise: a matrix `B(t)` that does not depend on the state.
+///
+/// Schemes read `B` at the times their formulas name: SRA at its stage times
+/// `t_n + c⁽¹⁾_i h` (methods.md §1.5), Platen 1.5 and the implicit trapezoid add the
+/// `L⁰b I_(0,j) = ∂_t b^j (hΔW^j − ΔZ^j)` term by the difference `B(t_n + h) − B(t_n)`, the
+/// stochastic Heun step averages `B(t_n)` and `B(t_n + h)`. For constant noise
+/// ([`AdditiveNoise::time_dependent`] false) those terms vanish and are not computed, so the
+/// constant-noise steps are unchanged to the last bit.
 pub trait AdditiveNoise: Diffusion {
-    /// `out += scale · b^j` (column `j` of `B`).
-    fn add_column(&self, j: usize, scale: f64, out: &mut [f64]);
+    /// `out += scale · b^j(t)` (column `j` of `B(t)`).
+    fn add_column(&self, t: f64, j: usize, scale: f64, out: &mut [f64]);
 
-    /// `out += scale · B w` (the state is not needed: `B` is constant).
-    fn add_scaled(&self, w: &[f64], scale: f64, out: &mut [f64]) {
+    /// `out += scale · B(t) w` (the state is not needed: `B` does not depend on it).
+    fn add_scaled(&self, t: f64, w: &[f64], scale: f64, out: &mut [f64]) {
         for (j, &v) in w.iter().enumerate() {
-            self.add_column(j, scale * v, out);
+            self.add_column(t, j, scale * v, out);
         }
+    }
+
+    /// Whether `B` depends on `t` (false: constant, the default).
+    fn time_dependent(&self) -> bool {
+        false
     }
 }
 
@@ -334,8 +359,8 @@ impl Diffusion for ConstantNoise {
     fn noise_dim(&self) -> usize {
         self.col_ptr.len() - 1
     }
-    fn apply(&self, _t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
-        self.add_scaled(dw, 1.0, out);
+    fn apply(&self, t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
+        self.add_scaled(t, dw, 1.0, out);
     }
     fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output {
         visitor.additive(model)
@@ -344,13 +369,13 @@ impl Diffusion for ConstantNoise {
 
 impl AdditiveNoise for ConstantNoise {
     #[inline]
-    fn add_column(&self, j: usize, scale: f64, out: &mut [f64]) {
+    fn add_column(&self, _t: f64, j: usize, scale: f64, out: &mut [f64]) {
         for p in self.col_ptr[j]..self.col_ptr[j + 1] {
             out[self.rows[p]] += scale * self.vals[p];
         }
     }
 
-    fn add_scaled(&self, w: &[f64], scale: f64, out: &mut [f64]) {
+    fn add_scaled(&self, t: f64, w: &[f64], scale: f64, out: &mut [f64]) {
         if self.rows.len() + 1 == self.col_ptr.len() {
             // One entry per column (noise on selected components, as for the jet).
             for ((&r, &v), &wj) in self.rows.iter().zip(&self.vals).zip(w) {
@@ -358,7 +383,7 @@ impl AdditiveNoise for ConstantNoise {
             }
         } else {
             for (j, &wj) in w.iter().enumerate() {
-                self.add_column(j, scale * wj, out);
+                self.add_column(t, j, scale * wj, out);
             }
         }
     }
@@ -452,14 +477,18 @@ impl Diffusion for LinearNoise {
     fn noise_dim(&self) -> usize {
         self.mats.len()
     }
+    fn declared_dim(&self) -> Option<usize> {
+        Some(self.d)
+    }
     fn apply(&self, _t: f64, x: &[f64], dw: &[f64], out: &mut [f64]) {
         for (j, &w) in dw.iter().enumerate() {
             self.mat_vec_add(j, x, w, out);
         }
     }
     fn accept<M: Sde<Diffusion = Self>, V: NoiseVisitor<M>>(model: &M, visitor: V) -> V::Output {
-        // The Milstein correction of several non-commuting G_j needs Lévy areas.
-        visitor.general(model, true)
+        // The correction below is the scalar-noise one; several G_j would need Lévy areas
+        // (or commuting G_j and a correction this type does not implement).
+        visitor.general(model, model.diffusion().mats.len() == 1)
     }
 }
 

@@ -137,7 +137,9 @@ where
         }
         k.advect(t, half, x);
         k.dissipate(t, half, x);
-        b.add_scaled(dw, 1.0, x);
+        // The noise kick at the middle of the step (where it acts), so a time-dependent B is
+        // read at t + h/2; a constant B does not read t.
+        b.add_scaled(t + half, dw, 1.0, x);
         k.dissipate(t + half, half, x);
         k.advect(t + half, half, x);
         k.conservative(t + h, x, &mut self.acc);

@@ -5,6 +5,8 @@
 //! `X_{n+1} = X_n + (h/2)[a(t_n, X_n) + a(t_{n+1}, Ῡ)] + B ΔW` (methods.md §1.10, K&P 15.1.1).
 //! `ΔW` is the Gaussian increment of the path (the strong-convergent choice); the
 //! three-point law would also give weak order 2 but is not a Brownian path.
+//! With time-dependent `B(t)` the last `BΔW` is `½[B(t_n) + B(t_{n+1})]ΔW`, which carries the
+//! weak part of `∂_tB I_(0,j)` (`E[I_(0,j) | ΔW] = hΔW/2`).
 //!
 //! # Orders
 //! Weak 2, strong 1 (additive noise, linear or not); order 2 on ODEs (Heun's method).
@@ -13,7 +15,8 @@
 //! Two drift evaluations per step.
 //!
 //! # Requirements
-//! Additive noise.
+//! Additive noise (constant or `B(t)`). On general noise it is refused: the weak-2 form for
+//! state-dependent `d × m` noise (K&P 15.1.3) needs two-point variables no path samples here.
 //!
 //! # Stability
 //! Deterministic part RK2, stable for `λh ∈ (−2, 0)`. OU ratio `V_h/V = (2+x)/(2+x+x²/2)`.
@@ -91,6 +94,15 @@ where
             self.y[i] = x[i] + self.a0[i] * h + self.bw[i];
         }
         model.drift(t + h, &self.y, &mut self.a1);
+        let b = model.diffusion();
+        if b.time_dependent() {
+            // ½[B(t) + B(t+h)]ΔW: the mean of ∂_tB I_(0,j) given ΔW is ∂_tB hΔW/2, which the
+            // weak order 2 needs (E[I_(0,j)ΔW^j] = h²/2); strong order 1 stays.
+            for v in self.bw.iter_mut() {
+                *v *= 0.5;
+            }
+            b.add_scaled(t + h, dw, 0.5, &mut self.bw);
+        }
         for i in 0..x.len() {
             x[i] += 0.5 * h * (self.a0[i] + self.a1[i]) + self.bw[i];
         }

@@ -607,27 +607,37 @@ where
     }
 }
 
-/// Schemes for general noise: Euler–Maruyama, and Milstein where the diffusion can give
-/// its correction.
-pub fn build_general<M>(model: &M, name: SchemeName) -> Result<Box<dyn Scheme<M>>>
+/// Schemes for general (state-dependent, non-diagonal `d × m`) noise: Euler–Maruyama, the
+/// drift-implicit EM family, and the Milstein schemes where `milstein_valid` (scalar or
+/// commutative noise; see [`NoiseVisitor::general`]). None of them reads the diffusion's
+/// Milstein correction except the Milstein schemes. The stochastic Heun step is refused: its
+/// weak order 2 needs additive noise (the general-noise weak-2 form, K&P 15.1.3, needs the
+/// two-point variables `V_{j1,j2}` no path here samples).
+pub fn build_general<M>(model: &M, name: SchemeName, milstein_valid: bool) -> Result<Box<dyn Scheme<M>>>
 where
     M: Sde,
     M::Diffusion: MilsteinCorrection,
 {
+    let m = model.diffusion().noise_dim();
     match name {
         SchemeName::Em => Ok(Box::new(em::Em::new(model))),
-        SchemeName::Milstein => Ok(Box::new(milstein::Milstein::new(model))),
         SchemeName::ThetaEm(t) => Ok(Box::new(implicit::ThetaEm(implicit::ThetaStep::em(model, t.value())))),
         SchemeName::Ssbe => Ok(Box::new(implicit::Ssbe::new(model))),
-        // As for Milstein (checked by the diffusion type): the correction of general noise
-        // needs Lévy areas unless there is one Wiener component.
-        SchemeName::ThetaMilstein(_) if model.diffusion().noise_dim() != 1 => Err(incompatible(
+        // The Milstein correction of general noise is `Σ L^{j1} b^{j2} I_(j1,j2)`; without
+        // commutativity the off-diagonal double integrals are Lévy areas, which no path here
+        // samples, and a scheme that dropped them would be strong order ½ under a Milstein name.
+        SchemeName::Milstein | SchemeName::ThetaMilstein(_) if !milstein_valid => Err(incompatible(
             name,
-            "θ-Milstein on general noise with several Wiener components needs Lévy areas; \
-             only scalar noise (m = 1) is supported",
+            &format!(
+                "{} on general noise with m = {m} Wiener components needs Lévy areas unless the noise is \
+                 commutative (L^i b^j = L^j b^i); declare it commutative if it is (GeneralNoise::commutative), \
+                 or use em, theta-em or ssbe",
+                name.as_str()
+            ),
         )),
+        SchemeName::Milstein => Ok(Box::new(milstein::Milstein::new(model))),
         SchemeName::ThetaMilstein(t) => Ok(Box::new(implicit::ThetaMilstein(implicit::ThetaStep::milstein(model, t.value())))),
-        _ => Err(wrong_noise(name, NoiseKind::General, "general (state-dependent, non-diagonal)")),
+        _ => Err(wrong_noise(name, NoiseKind::General, &format!("general (state-dependent, {}×{m})", model.dim()))),
     }
 }
 
@@ -649,18 +659,11 @@ impl<M: Sde> NoiseVisitor<M> for Builder {
     {
         build_diagonal(model, self.0)
     }
-    fn general(self, model: &M, scalar_only_milstein: bool) -> Self::Output
+    fn general(self, model: &M, milstein_valid: bool) -> Self::Output
     where
         M::Diffusion: MilsteinCorrection,
     {
-        if scalar_only_milstein && self.0 == SchemeName::Milstein && model.diffusion().noise_dim() != 1 {
-            return Err(incompatible(
-                self.0,
-                "Milstein on general noise with several Wiener components needs Lévy areas; \
-                 only scalar noise (m = 1) is supported",
-            ));
-        }
-        build_general(model, self.0)
+        build_general(model, self.0, milstein_valid)
     }
 }
 
@@ -672,16 +675,25 @@ impl<M: Sde> NoiseVisitor<M> for Builder {
 /// [`crate::catalogue::TestProblem`] is): a model's own row recognises its model by type. A
 /// model that shares data with others holds it in an `Arc`.
 pub fn build<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str) -> Result<Box<dyn Scheme<M>>> {
-    // Diagonal noise promises one Wiener component per state component; a model that
-    // declares it with another m would make a scheme index past its noise (Platen 1.5
-    // panicked) or leave components without noise (EM ran silently wrong).
+    // A shape mismatch is refused here, naming both shapes, before any scheme can index past
+    // a buffer (Platen 1.5 panicked on diagonal noise with m ≠ d) or leave components without
+    // noise (EM ran silently wrong).
     let (d, m) = (model.dim(), model.diffusion().noise_dim());
+    let shape = |reason: String| {
+        Err(Error::Incompatible { scheme: name.to_string(), problem: problem.to_string(), reason })
+    };
+    if let Some(dd) = model.diffusion().declared_dim().filter(|&dd| dd != d) {
+        return shape(format!(
+            "the model's state has dimension d = {d} but its diffusion is declared {dd} × {m} (d × m); \
+             give the diffusion one row per state component"
+        ));
+    }
     if model.diffusion().kind() == crate::sde::NoiseKind::Diagonal && m != d {
-        return Err(Error::invalid(
-            format!("the noise of `{problem}`"),
-            format!("diagonal with m = {m} Wiener components on a state of dimension d = {d}"),
-            "diagonal noise needs m = d (component k driven by W_k alone); noise shared by several components \
-             (e.g. scalar noise, m = 1) is general noise: declare it with a general diffusion",
+        return shape(format!(
+            "the noise is declared diagonal with m = {m} Wiener components on a state of dimension d = {d}; \
+             diagonal noise needs m = d (component k driven by W_k alone); noise shared by several components \
+             (e.g. scalar noise, m = 1, a {d} × 1 diffusion) is general noise: declare it with a general diffusion \
+             (ScalarNoise or GeneralNoise in jetsde::fnsde)"
         ));
     }
     let facts = SchemeFacts { name: name.as_str(), drift_implicit: matches!(name.step_class(), StepClass::DriftImplicit(_)) };

@@ -13,6 +13,10 @@
 //! groups with `β^g = Σ_{j∈g} b^j`, `Υ^g_± = X + a h/G ± √h β^g` at `t_n + h/G`. Cost
 //! `2G + 3` drift evaluations instead of `2m + 1` (9 for the jet's three groups, whatever `N`).
 //!
+//! With time-dependent `B(t)` the step adds `[B(t_n+h) − B(t_n)](ΔW − ΔZ/h)`, the
+//! `L⁰b I_(0,j) = ∂_t b^j (hΔW^j − ΔZ^j)` term to `O(h^{5/2})` (methods.md §1.4.1's
+//! `I_(0,1)` line for state-independent `b`), and keeps it in the embedded estimate.
+//!
 //! With no Wiener components (an ODE) the step uses one group with `β = 0`, which makes it
 //! Heun's method (order 2), the deterministic part of the scheme.
 //!
@@ -180,7 +184,7 @@ where
             None => {
                 for j in 0..m {
                     self.beta.fill(0.0);
-                    b.add_column(j, 1.0, &mut self.beta);
+                    b.add_column(t, j, 1.0, &mut self.beta);
                     self.pair(model, t, h, m as f64, x, Some(dz[j]));
                 }
             }
@@ -203,18 +207,26 @@ where
                 for g in gs {
                     self.beta.fill(0.0);
                     for &j in g {
-                        b.add_column(j, 1.0, &mut self.beta);
+                        b.add_column(t, j, 1.0, &mut self.beta);
                     }
                     self.pair(model, t, h, ng, x, None);
                 }
             }
         }
         self.groups = groups;
+        if b.time_dependent() {
+            // L⁰b I_(0,j) = ∂_t b^j (hΔW^j − ΔZ^j) by the difference of B over the step:
+            // [B(t+h) − B(t)](ΔW − ΔZ/h), error O(h²)·O(h^{1/2}) per step (methods.md §1.5).
+            b.add_scaled(t + h, dw, 1.0, &mut self.est);
+            b.add_scaled(t + h, dz, -1.0 / h, &mut self.est);
+            b.add_scaled(t, dw, -1.0, &mut self.est);
+            b.add_scaled(t, dz, 1.0 / h, &mut self.est);
+        }
         for i in 0..x.len() {
             x[i] += self.a0[i] * h + self.est[i];
         }
         // Additive noise does not read the state, so BΔW goes straight into x.
-        b.add_scaled(dw, 1.0, x);
+        b.add_scaled(t, dw, 1.0, x);
     }
     fn error_estimate(&self) -> Option<&[f64]> {
         Some(&self.est)

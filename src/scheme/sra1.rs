@@ -59,4 +59,7 @@ pub static TABLEAU: SraTableau = SraTableau {
     b: &[&[], &[1.5]],
     alpha: &[1.0 / 3.0, 2.0 / 3.0],
     c: &[0.0, 0.75],
+    c1: &[1.0, 0.0],
+    beta1: &[1.0, 0.0],
+    beta2: &[-1.0, 1.0],
 };

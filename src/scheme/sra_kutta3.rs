@@ -80,4 +80,9 @@ pub static TABLEAU: SraTableau = SraTableau {
     b: &[&[], &[1.5], &[0.0, 0.0]],
     alpha: &[1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
     c: &[0.0, 0.5, 1.0],
+    // Time-dependent B: SRA1's noise stage times and weights, which meet the four conditions
+    // Σβ⁽¹⁾ = 1, Σβ⁽²⁾ = 0, β⁽¹⁾·c⁽¹⁾ = 1, β⁽²⁾·c⁽¹⁾ = −1 (methods.md §1.5).
+    c1: &[1.0, 0.0, 0.0],
+    beta1: &[1.0, 0.0, 0.0],
+    beta2: &[-1.0, 1.0, 0.0],
 };

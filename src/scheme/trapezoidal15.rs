@@ -166,12 +166,20 @@ where
         for i in 0..x.len() {
             s.c[i] = x[i] + 0.5 * h * s.a0[i];
         }
-        b.add_scaled(dw, 1.0, &mut s.c);
+        b.add_scaled(t, dw, 1.0, &mut s.c);
+        if b.time_dependent() {
+            // L⁰b I_(0,j) = ∂_t b^j (hΔW^j − ΔZ^j), by the difference of B over the step
+            // (as in Platen 1.5), explicit: it does not depend on the state.
+            b.add_scaled(t + h, dw, 1.0, &mut s.c);
+            b.add_scaled(t + h, dz, -1.0 / h, &mut s.c);
+            b.add_scaled(t, dw, -1.0, &mut s.c);
+            b.add_scaled(t, dz, 1.0 / h, &mut s.c);
+        }
         if b.noise_dim() > 0 {
             // w = B(ΔZ − ½hΔW), column by column (no buffer of length m needed).
             s.w.fill(0.0);
             for j in 0..dw.len() {
-                b.add_column(j, dz[j] - 0.5 * h * dw[j], &mut s.w);
+                b.add_column(t, j, dz[j] - 0.5 * h * dw[j], &mut s.w);
             }
             s.central(model, t, h, x);
         }
