@@ -23,11 +23,11 @@
 use jetsde::Error;
 use jetsde::brownian::rng::{KeyedRng, combine, trajectory_key};
 use jetsde::brownian::{BridgedTree, BrownianPath, BrownianTree, TreeSpec, chen_append};
-use jetsde::catalogue::{ProblemInfo, StrongReference, Structure, TestProblem, gbm::Gbm, nonlinear::DoubleWell, ou::Ou};
+use jetsde::catalogue::{TestProblem, gbm::Gbm, nonlinear::DoubleWell, ou::Ou};
 use jetsde::control::{AtHMin, ConstantStep, ErrorBlock, ErrorNorm, HMax, PiConfig, PiController, StepController, initial_step};
 use jetsde::observe::{NoObserver, SaveAt};
 use jetsde::scheme::{self, Halves, SchemeName};
-use jetsde::sde::{ConstantNoise, Diffusion, NoiseKind, Sde};
+use jetsde::sde::{ConstantNoise, Diffusion, Sde};
 use jetsde::solve::{SolveOptions, SolveStats, Workspace, solve};
 use jetsde::study::work_precision::adaptive_study;
 use jetsde::study::{self, AdaptiveConfig, AdaptiveRunner, AdaptiveWpConfig, Estimator, ProblemVisitor, Progress, StrongConfig};
@@ -209,18 +209,11 @@ impl Sde for Cubic {
 }
 
 impl TestProblem for Cubic {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "cubic-transient",
-            title: "dX = -X^3 dt + sigma dW (fast transient from X0)",
-            label: "test",
-            t_end: 1.0,
-            structure: Structure { noise: NoiseKind::Additive, linear: false },
-            reference: StrongReference::Fine,
-            default_steps: &[64, 128, 256, 512, 1024, 2048],
-            note: None,
-            strong_table: false,
-        }
+    fn name(&self) -> &'static str {
+        "cubic-transient"
+    }
+    fn t_end(&self) -> f64 {
+        1.0
     }
     fn x0(&self) -> Vec<f64> {
         vec![self.x0]

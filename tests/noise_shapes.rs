@@ -4,7 +4,7 @@
 //! shapes; no scheme panics on any shape.
 
 use jetsde::Error;
-use jetsde::catalogue::{ProblemInfo, StrongReference, Structure, TestProblem};
+use jetsde::catalogue::{Structure, TestProblem};
 use jetsde::fnsde::{AdditiveFn, DiagonalFn, FnSde, GeneralNoise, ScalarNoise};
 use jetsde::scheme::{self, Scheme, SchemeName};
 use jetsde::sde::{ConstantNoise, Diffusion, LinearDiagonalNoise, MilsteinCorrection, NoiseKind, Sde};
@@ -40,25 +40,22 @@ impl Sde for ProbSdeAdditive {
 }
 
 impl TestProblem for ProbSdeAdditive {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "prob_sde_additive",
-            title: "SciML prob_sde_additive",
-            label: "",
-            t_end: 1.0,
-            structure: Structure { noise: NoiseKind::Additive, linear: true },
-            reference: StrongReference::Exact,
-            default_steps: &[],
-            note: None,
-            strong_table: false,
-        }
+    fn name(&self) -> &'static str {
+        "prob_sde_additive"
     }
     fn x0(&self) -> Vec<f64> {
         vec![1.0]
     }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
     fn exact(&self, t: f64, w: &[f64], out: &mut [f64]) -> bool {
         out[0] = (1.0 + BETA * (t + ALPHA * w[0])) / (1.0 + t).sqrt();
         true
+    }
+    // The drift is linear in X: strong order 2 expected of the 1.5 schemes.
+    fn structure(&self) -> Structure {
+        Structure { noise: NoiseKind::Additive, linear: true }
     }
 }
 
@@ -128,14 +125,20 @@ impl Sde for FrozenProblem {
     }
 }
 impl TestProblem for FrozenProblem {
-    fn info(&self) -> ProblemInfo {
-        self.0.info()
+    fn name(&self) -> &'static str {
+        "prob_sde_additive, B frozen"
     }
     fn x0(&self) -> Vec<f64> {
         self.0.x0()
     }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
     fn exact(&self, t: f64, w: &[f64], out: &mut [f64]) -> bool {
         self.0.exact(t, w, out)
+    }
+    fn structure(&self) -> Structure {
+        self.0.structure()
     }
 }
 

@@ -9,7 +9,7 @@
 //! schemes lose order (methods.md §5.1; heuristic `1.25 + 0.19/2 ≈ 1.35`, measured 1.32
 //! for Platen and 1.35 for SRA1 with F = 0, v₀ = 0).
 
-use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
+use super::{CatalogueInfo, Structure, TestProblem, WeakTarget};
 use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Exponent of the drag law beyond linear.
@@ -137,24 +137,29 @@ impl KineticSplit for DragLangevin {
 }
 
 impl TestProblem for DragLangevin {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: self.name,
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: false,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: self.title,
             label: "T5",
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: false,
-            },
-            reference: StrongReference::Fine,
             default_steps: if self.t_end > 5.0 { &[40, 80, 160, 320, 640] } else { &[64, 128, 256, 512, 1024, 2048] },
             note: Some(
                 "non-smooth drift |v|^0.19 v: the order-1.5 schemes reduce to about 1.32-1.35 on \
                  paths crossing v = 0 (methods.md §5.1)",
             ),
             strong_table: false,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![self.v0]

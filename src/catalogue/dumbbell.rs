@@ -6,7 +6,7 @@
 //! `Cov(v, σ) = Dρl₀`, `Var σ = μρD` (ω₀² = k₁k₂). Non-dimensional ρ = l₀ = D = μ = 1,
 //! τ = 1 (G = 1), f = 1, zero start, T = 2. Exact transient moments from the linear form.
 
-use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
+use super::{LinearForm, CatalogueInfo, Structure, TestProblem};
 use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Linear Maxwell dumbbell.
@@ -94,21 +94,26 @@ impl KineticSplit for Dumbbell {
 }
 
 impl TestProblem for Dumbbell {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "dumbbell",
+    fn name(&self) -> &'static str {
+        "dumbbell"
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: "T8 linear Maxwell dumbbell (x, v, sigma), noise on v, T = 2",
             label: "T8",
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: true,
-            },
-            reference: StrongReference::Fine,
             default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![0.0; 3]

@@ -3,7 +3,7 @@
 //! Exact pathwise: `X(t) = X₀ exp((λ − μ²/2)t + μW(t))`, so strong errors need no
 //! reference. `E X = X₀e^{λt}`, `E X² = X₀²e^{(2λ+μ²)t}`.
 
-use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
+use super::{CatalogueInfo, Structure, TestProblem, WeakTarget};
 use crate::sde::{DriftJacobian, LinearDiagonalNoise, NoiseKind, Sde};
 
 /// Geometric Brownian motion.
@@ -74,21 +74,26 @@ impl DriftJacobian for Gbm {
 }
 
 impl TestProblem for Gbm {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: self.name,
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Diagonal,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: self.title,
             label: "T3",
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::Diagonal,
-                linear: true,
-            },
-            reference: StrongReference::Exact,
             default_steps: self.steps,
             note: None,
             strong_table: self.mu >= 0.5,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![self.x0]

@@ -4,7 +4,7 @@
 //! `X(t) = Rot(ωt + σW(t)) X₀`, `|X(t)| = |X₀|`. With `X₀ = (1, 0)`:
 //! `E X = e^{−σ²t/2}(cos ωt, sin ωt)`.
 
-use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
+use super::{CatalogueInfo, Structure, TestProblem, WeakTarget};
 use crate::sde::{DriftJacobian, LinearNoise, NoiseKind, Sde};
 
 /// Kubo oscillator.
@@ -58,21 +58,26 @@ impl DriftJacobian for Kubo {
 }
 
 impl TestProblem for Kubo {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "kubo",
+    fn name(&self) -> &'static str {
+        "kubo"
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::General,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: "T4 Kubo oscillator: dX = (J - X/2) dt + JX dW, X0 = (1, 0), T = 1",
             label: "T4",
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::General,
-                linear: true,
-            },
-            reference: StrongReference::Exact,
             default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![1.0, 0.0]

@@ -7,7 +7,7 @@
 //! problem checks the stage times of every scheme; with no noise each scheme shows its
 //! deterministic order.
 
-use super::{ProblemInfo, StrongReference, Structure, TestProblem, WeakTarget};
+use super::{CatalogueInfo, Structure, TestProblem, WeakTarget};
 use crate::sde::{ConstantNoise, DriftJacobian, NoiseKind, Sde};
 
 /// Maxwell element under oscillatory imposed strain.
@@ -72,21 +72,26 @@ impl DriftJacobian for Maxwell {
 }
 
 impl TestProblem for Maxwell {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "maxwell",
+    fn name(&self) -> &'static str {
+        "maxwell"
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::None,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: "T7 Maxwell element, oscillatory stretch: s' = G eps0 w cos(wt) - s/tau, T = 2e-3 s",
             label: "T7",
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::None,
-                linear: true,
-            },
-            reference: StrongReference::Exact,
             default_steps: &[128, 256, 512, 1024, 2048, 4096],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![0.0]

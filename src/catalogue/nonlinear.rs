@@ -9,7 +9,7 @@
 //! above (≈1.6 at h = 1/8 … 1/256, measured); the default ladder h = 2⁻⁷ … 2⁻¹² is in the
 //! asymptotic regime for every scheme. Stationary density `∝ exp((X²/2 − X⁴/4)·2/σ²)`.
 
-use super::{ProblemInfo, StrongReference, Structure, TestProblem};
+use super::{CatalogueInfo, Structure, TestProblem};
 use crate::sde::{ConstantNoise, DriftJacobian, NoiseKind, Sde};
 
 /// Double-well potential with additive noise.
@@ -57,21 +57,26 @@ impl DriftJacobian for DoubleWell {
 }
 
 impl TestProblem for DoubleWell {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "double-well",
+    fn name(&self) -> &'static str {
+        "double-well"
+    }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: false,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: "double well: dX = (X - X^3) dt + 0.5 dW, X0 = 0.5, T = 1",
             label: "extra",
-            t_end: 1.0,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: false,
-            },
-            reference: StrongReference::Fine,
             default_steps: &[128, 256, 512, 1024, 2048, 4096],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![self.x0]

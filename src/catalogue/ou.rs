@@ -4,7 +4,7 @@
 //! Strong errors use a fine reference on the same path (the exact solution needs the whole
 //! path, not only `W(T)`).
 
-use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
+use super::{LinearForm, CatalogueInfo, Structure, TestProblem};
 use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseKind, Sde};
 
 /// Ornstein–Uhlenbeck process.
@@ -96,21 +96,26 @@ impl KineticSplit for Ou {
 }
 
 impl TestProblem for Ou {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: self.name,
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: self.title,
             label: self.label,
-            t_end: self.t_end,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: true,
-            },
-            reference: StrongReference::Fine,
             default_steps: self.steps,
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![self.x0]
@@ -207,21 +212,26 @@ impl KineticSplit for OuBeads {
 }
 
 impl TestProblem for OuBeads {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: "ou-beads",
+    fn name(&self) -> &'static str {
+        "ou-beads"
+    }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: "3N independent OU components (N = 4 beads in the catalogue), grouped noise, T = 1",
             label: "T1",
-            t_end: 1.0,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: true,
-            },
-            reference: StrongReference::Fine,
             default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         vec![1.0; 3 * self.beads]

@@ -10,7 +10,7 @@
 //! State layout: `[r_x0, r_y0, …, v_x0, v_y0, …]`; noise column `2k + g` drives `v_g` of
 //! bead `k`.
 
-use super::{LinearForm, ProblemInfo, StrongReference, Structure, TestProblem};
+use super::{LinearForm, CatalogueInfo, Structure, TestProblem};
 use crate::sde::{ConstantNoise, DriftJacobian, KineticSplit, NoiseGroups, NoiseKind, Sde};
 
 /// Tilted-drag beads.
@@ -182,25 +182,30 @@ impl KineticSplit for TiltedDrag {
 }
 
 impl TestProblem for TiltedDrag {
-    fn info(&self) -> ProblemInfo {
-        ProblemInfo {
-            name: self.name,
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
+    fn structure(&self) -> Structure {
+        Structure {
+            noise: NoiseKind::Additive,
+            linear: true,
+        }
+    }
+    fn catalogue(&self) -> Option<CatalogueInfo> {
+        Some(CatalogueInfo {
             title: if self.beads() == 1 {
                 "T11 tilted drag: dr = v dt, dv = (-4r - 3 t t^T v) dt + dW, theta = 0.6, T = 1"
             } else {
                 "T11 three tilted-drag beads with springs, grouped noise (x, y), T = 1"
             },
             label: "T11",
-            t_end: 1.0,
-            structure: Structure {
-                noise: NoiseKind::Additive,
-                linear: true,
-            },
-            reference: StrongReference::Fine,
             default_steps: &[64, 128, 256, 512, 1024, 2048],
             note: None,
             strong_table: true,
-        }
+        })
     }
     fn x0(&self) -> Vec<f64> {
         let n = self.beads();

@@ -35,7 +35,7 @@ impl<P: TestProblem> Problem for P {
         TestProblem::info(self)
     }
     fn check_scheme(&self, scheme: crate::scheme::SchemeName) -> Result<()> {
-        crate::scheme::build(self, scheme, TestProblem::info(self).name).map(|_| ())
+        crate::scheme::build(self, scheme, TestProblem::name(self)).map(|_| ())
     }
     fn noise_kind(&self) -> NoiseKind {
         self.diffusion().kind()

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use super::fit::{self, OrderFit};
 use super::{Progress, Runner, default_reference, dist, mean_se, noise_keys};
 use crate::brownian::{BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
-use crate::catalogue::{ProblemInfo, StrongReference, TestProblem};
+use crate::catalogue::{ProblemInfo, TestProblem};
 use crate::error::{Error, Result};
 use crate::scheme::SchemeName;
 use crate::sde::Diffusion;
@@ -140,26 +140,33 @@ pub(crate) struct SamePaths {
 impl SamePaths {
     /// For the sorted, deduplicated, non-empty `steps`.
     pub(crate) fn new<P: TestProblem>(problem: &P, steps: &[u64], reference_scheme: Option<SchemeName>, reference_factor: u64) -> Result<Self> {
-        let info = problem.info();
+        crate::catalogue::check_structure(problem)?;
+        let name = problem.name();
         let x0 = problem.x0();
-        let t_end = info.t_end;
+        let t_end = problem.t_end();
         let m = problem.diffusion().noise_dim();
-        let exact = info.reference == StrongReference::Exact && {
-            let mut tmp = vec![0.0; x0.len()];
-            problem.exact(t_end, &vec![0.0; m], &mut tmp)
-        };
+        let exact = problem.has_exact();
         let ref_scheme = reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
         let n_ref = *steps.last().expect("non-empty steps") * reference_factor.max(1);
         let reference = if exact {
             "exact solution on the same path".to_string()
         } else {
-            crate::scheme::build(problem, ref_scheme, info.name)?;
+            crate::scheme::build(problem, ref_scheme, name)?;
             format!("{} with {} steps (h = {:e}) on the same path", ref_scheme, n_ref, t_end / n_ref as f64)
         };
         let mut counts = steps.to_vec();
         counts.extend([n_ref, 2 * n_ref]);
-        let spec = TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?;
-        Ok(SamePaths { name: info.name, x0, t_end, m, exact, ref_scheme, n_ref, reference, spec, keys: noise_keys(problem) })
+        let spec = if exact {
+            // No reference run, so the reference levels are not needed, and any ladder the
+            // tree can hold is accepted (7, 11, 13, …). The lattice they would have given is
+            // kept where it is valid, so that one seed gives the same paths as before (a
+            // tree's values between coarse points depend on its lattice); a ladder valid only
+            // without them gets the ladder's own lattice.
+            TreeSpec::for_step_counts(0.0, t_end, &counts, 0).or_else(|_| TreeSpec::for_step_counts(0.0, t_end, steps, 0))?
+        } else {
+            TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?
+        };
+        Ok(SamePaths { name, x0, t_end, m, exact, ref_scheme, n_ref, reference, spec, keys: noise_keys(problem) })
     }
 
     /// The reference end state on `path` into `xref`; with `check`, also the fine run at

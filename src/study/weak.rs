@@ -108,6 +108,7 @@ pub struct WeakStudy {
 
 /// Monte-Carlo weak study.
 pub fn run<P: TestProblem>(problem: &P, cfg: &WeakConfig, progress: &Progress) -> Result<WeakStudy> {
+    crate::catalogue::check_structure(problem)?;
     let info = problem.info();
     let targets = problem.weak_targets();
     if targets.is_empty() {
