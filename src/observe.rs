@@ -21,6 +21,35 @@
 use crate::error::Result;
 
 /// The observer role, for models `M` and event records `R` (`()` when there are no events).
+///
+/// An observer of your own — here the running maximum of `|X|` at every accepted step,
+/// without asking the loop for any particular time:
+///
+/// ```
+/// use jetsde::brownian::{BrownianTree, TreeSpec};
+/// use jetsde::control::ConstantStep;
+/// use jetsde::fnsde::FnSde;
+/// use jetsde::observe::Observer;
+/// use jetsde::scheme::{self, SchemeName};
+/// use jetsde::sde::ConstantNoise;
+/// use jetsde::solve::{SolveOptions, Workspace, solve};
+///
+/// struct MaxAbs(f64);
+/// impl<M> Observer<M> for MaxAbs {
+///     fn next_time(&self) -> Option<f64> { None }
+///     fn observe(&mut self, _m: &M, _t: f64, x: &[f64], _r: &()) -> jetsde::Result<()> {
+///         self.0 = self.0.max(x[0].abs());
+///         Ok(())
+///     }
+/// }
+/// let ou = FnSde::new(1, |_t, x: &[f64], out: &mut [f64]| out[0] = -x[0], ConstantNoise::from_columns(&[vec![0.5]]));
+/// let mut s = scheme::build(&ou, SchemeName::Sra1, "ou")?;
+/// let mut path = BrownianTree::new(TreeSpec::for_step_counts(0.0, 1.0, &[100], 0)?, 1, &[0])?;
+/// let (mut obs, mut x) = (MaxAbs(0.0), vec![1.0]);
+/// solve(&ou, s.as_mut(), &mut path, &mut ConstantStep::new(0.01), &mut obs, &mut Workspace::for_model(&ou), &mut x, 0.0, 1.0, SolveOptions::default())?;
+/// assert!(obs.0 >= 1.0); // the initial state is observed too
+/// # Ok::<(), jetsde::Error>(())
+/// ```
 pub trait Observer<M: ?Sized, R: ?Sized = ()> {
     /// Next time at which the observer wants the state, if any (the loop ends a step there).
     fn next_time(&self) -> Option<f64>;
@@ -53,7 +82,8 @@ impl<M: ?Sized, R: ?Sized> Observer<M, R> for NoObserver {
     }
 }
 
-/// Saves the state at a fixed list of times into storage allocated up front.
+/// Saves the state at a fixed list of times into storage allocated up front
+/// (`examples/adaptive_saveat.rs` saves at arbitrary times on an adaptive mesh).
 #[derive(Debug, Clone)]
 pub struct SaveAt {
     times: Vec<f64>,

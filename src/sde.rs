@@ -62,6 +62,26 @@ pub struct NoiseGroups {
 }
 
 /// The model role.
+///
+/// Written by hand (closures: [`crate::fnsde::FnSde`]), an Ornstein–Uhlenbeck process
+/// `dX = −θX dt + σ dW` with constant noise:
+///
+/// ```
+/// use jetsde::sde::{ConstantNoise, Sde};
+/// struct Ou { theta: f64, noise: ConstantNoise }
+/// impl Sde for Ou {
+///     type Diffusion = ConstantNoise; // the type declares the noise: additive
+///     fn dim(&self) -> usize { 1 }
+///     fn drift(&self, _t: f64, x: &[f64], out: &mut [f64]) { out[0] = -self.theta * x[0]; }
+///     fn diffusion(&self) -> &ConstantNoise { &self.noise }
+/// }
+/// let ou = Ou { theta: 2.0, noise: ConstantNoise::from_columns(&[vec![0.3]]) };
+/// let mut s = jetsde::scheme::build(&ou, jetsde::scheme::SchemeName::Sra3, "ou")?;
+/// let mut x = [1.0];
+/// s.step(&ou, 0.0, 0.01, &mut x, &[0.0], &[0.0]); // no noise in this step: RK3 on −2x
+/// assert!((x[0] - (-0.02f64).exp()).abs() < 1e-8);
+/// # Ok::<(), jetsde::Error>(())
+/// ```
 pub trait Sde: Sync {
     /// The diffusion, whose type declares the noise structure.
     type Diffusion: Diffusion;
@@ -206,6 +226,15 @@ pub trait KineticSplit {
 }
 
 /// The diffusion of a model.
+///
+/// ```
+/// use jetsde::sde::{ConstantNoise, Diffusion, NoiseKind};
+/// let b = ConstantNoise::from_columns(&[vec![1.0, 0.0], vec![0.5, 2.0]]); // 2 × 2, constant
+/// assert_eq!((b.kind(), b.noise_dim()), (NoiseKind::Additive, 2));
+/// let mut out = [0.0, 0.0];
+/// b.apply(0.0, &[9.0, 9.0], &[1.0, 1.0], &mut out); // out += B dw
+/// assert_eq!(out, [1.5, 2.0]);
+/// ```
 pub trait Diffusion: Sync + Sized {
     /// Structure class of this diffusion.
     fn kind(&self) -> NoiseKind;
@@ -260,6 +289,15 @@ pub trait NoiseVisitor<M: Sde> {
 /// stochastic Heun step averages `B(t_n)` and `B(t_n + h)`. For constant noise
 /// ([`AdditiveNoise::time_dependent`] false) those terms vanish and are not computed, so the
 /// constant-noise steps are unchanged to the last bit.
+///
+/// ```
+/// use jetsde::sde::{AdditiveNoise, ConstantNoise};
+/// let b = ConstantNoise::on_components(&[1], &[0.5]); // one column: 0.5 e₁
+/// let mut x = [0.0, 0.0];
+/// b.add_column(0.0, 0, 2.0, &mut x);
+/// assert_eq!(x, [0.0, 1.0]);
+/// assert!(!b.time_dependent());
+/// ```
 pub trait AdditiveNoise: Diffusion {
     /// `out += scale · b^j(t)` (column `j` of `B(t)`).
     fn add_column(&self, t: f64, j: usize, scale: f64, out: &mut [f64]);
@@ -278,6 +316,12 @@ pub trait AdditiveNoise: Diffusion {
 }
 
 /// Diagonal noise: `m = d`, `b^k = b^k(t, x_k)` acting on component `k` only.
+///
+/// ```
+/// use jetsde::sde::{DiagonalNoise, LinearDiagonalNoise};
+/// let b = LinearDiagonalNoise { mu: vec![0.5, 2.0] }; // b^k = μ_k x_k
+/// assert_eq!((b.b(0.0, 1, 3.0), b.db(0.0, 1, 3.0)), (6.0, 2.0));
+/// ```
 pub trait DiagonalNoise: Diffusion {
     /// `b^k(t, x_k)`.
     fn b(&self, t: f64, k: usize, xk: f64) -> f64;
@@ -286,7 +330,16 @@ pub trait DiagonalNoise: Diffusion {
 }
 
 /// Diffusions that can supply the Milstein correction `Σ_{j1,j2} L^{j1} b^{j2} I_{(j1,j2)}`
-/// for the structures where it needs only `ΔW` (additive: zero; diagonal; scalar noise).
+/// for the structures where it needs only `ΔW` (additive: zero; diagonal; scalar noise;
+/// commutative noise).
+///
+/// ```
+/// use jetsde::sde::{LinearDiagonalNoise, MilsteinCorrection};
+/// let b = LinearDiagonalNoise { mu: vec![0.5] };
+/// let mut c = [0.0];
+/// b.add_milstein(0.0, &[2.0], &[0.3], 0.01, &mut c); // ½ μ² x ((ΔW)² − h)
+/// assert!((c[0] - 0.5 * 0.25 * 2.0 * (0.09 - 0.01)).abs() < 1e-15);
+/// ```
 pub trait MilsteinCorrection: Diffusion {
     /// `out += ` the Milstein correction at `(t, x)` for increments `dw` over a step `h`.
     fn add_milstein(&self, t: f64, x: &[f64], dw: &[f64], h: f64, out: &mut [f64]);

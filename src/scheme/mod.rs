@@ -469,6 +469,23 @@ pub fn rk_polynomial(p: u32, x: f64) -> f64 {
 }
 
 /// The scheme role.
+///
+/// Built by name for a model ([`build`]), then stepped with increments the caller supplies
+/// (normally the solve loop, from a Brownian path):
+///
+/// ```
+/// use jetsde::fnsde::{DiagonalFn, FnSde};
+/// use jetsde::scheme::{self, SchemeName};
+/// let gbm = FnSde::new(1, |_t, x: &[f64], out: &mut [f64]| out[0] = x[0], DiagonalFn::new(1, |_t, _k, x| x));
+/// let mut s = scheme::build(&gbm, SchemeName::Milstein, "gbm")?;
+/// let (h, dw) = (0.01, 0.1);
+/// let mut x = [1.0];
+/// s.step(&gbm, 0.0, h, &mut x, &[dw], &[]);
+/// // X + X h + X ΔW + ½ X ((ΔW)² − h)
+/// assert!((x[0] - (1.0 + h + dw + 0.5 * (dw * dw - h))).abs() < 1e-12);
+/// assert_eq!(s.meta().strong_diagonal, Some(1.0));
+/// # Ok::<(), jetsde::Error>(())
+/// ```
 pub trait Scheme<M: Sde>: Send {
     /// Metadata.
     fn meta(&self) -> &'static SchemeMeta;

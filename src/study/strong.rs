@@ -146,7 +146,12 @@ impl SamePaths {
         let t_end = problem.t_end();
         let m = problem.diffusion().noise_dim();
         let exact = problem.has_exact();
-        let ref_scheme = reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
+        // The default is the highest-order scheme of the noise kind; where the model refuses it
+        // (Milstein on non-commutative d × m noise) Euler–Maruyama, which every model takes.
+        let ref_scheme = reference_scheme.unwrap_or_else(|| {
+            let best = default_reference(problem.diffusion().kind());
+            if crate::scheme::build(problem, best, name).is_ok() { best } else { SchemeName::Em }
+        });
         let n_ref = *steps.last().expect("non-empty steps") * reference_factor.max(1);
         let reference = if exact {
             "exact solution on the same path".to_string()
