@@ -221,6 +221,7 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
                 boot_high: r.boot_high,
                 expected: r.expected,
                 h_used: Vec::new(),
+                dropped: Vec::new(),
             })
             .collect();
         let points: Vec<StrongPoint> = pts
@@ -238,6 +239,13 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
                 paths: q.paths,
                 diverged: q.diverged,
                 drift_evals: q.drift_evals,
+                // The figure needs only the mean and its interval.
+                median: f64::NAN,
+                q05: f64::NAN,
+                q95: f64::NAN,
+                max: f64::NAN,
+                max_path: 0,
+                heavy_tail: false,
             })
             .collect();
         if points.is_empty() {

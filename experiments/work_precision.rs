@@ -161,6 +161,13 @@ pub fn plot(ctx: &Ctx) -> Result<Vec<PathBuf>> {
             paths: r.error_paths,
             diverged: 0,
             drift_evals: r.drift_evals,
+            // The figure needs only the mean and its interval.
+            median: f64::NAN,
+            q05: f64::NAN,
+            q95: f64::NAN,
+            max: f64::NAN,
+            max_path: 0,
+            heavy_tail: false,
         })
         .collect();
     let timings: Vec<Timing> = rows

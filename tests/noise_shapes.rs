@@ -318,3 +318,102 @@ fn every_scheme_on_every_shape_builds_or_refuses() {
     // Sanity: most (scheme, shape) pairs that should run did (EM alone runs on 7 shapes).
     assert!(ran >= 40, "only {ran} pairs ran");
 }
+
+/// `prob_sde_additive` with β = 0.05 (ten times less drift forcing and noise): the noise
+/// αβ = 0.005 is so small that θ-EM's trapezoidal drift error (order 2) dominates its noise
+/// error (order 1) down to fine steps.
+struct SmallNoise(AdditiveFn<fn(f64, &mut [f64])>);
+const BETA_SMALL: f64 = 0.05;
+impl Sde for SmallNoise {
+    type Diffusion = AdditiveFn<fn(f64, &mut [f64])>;
+    fn dim(&self) -> usize {
+        1
+    }
+    fn drift(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = BETA_SMALL / (1.0 + t).sqrt() - x[0] / (2.0 * (1.0 + t));
+    }
+    fn diffusion(&self) -> &Self::Diffusion {
+        &self.0
+    }
+}
+impl TestProblem for SmallNoise {
+    fn name(&self) -> &'static str {
+        "prob_sde_additive, beta = 0.05"
+    }
+    fn x0(&self) -> Vec<f64> {
+        vec![1.0]
+    }
+    fn t_end(&self) -> f64 {
+        1.0
+    }
+    fn exact(&self, t: f64, w: &[f64], out: &mut [f64]) -> bool {
+        out[0] = (1.0 + BETA_SMALL * (t + ALPHA * w[0])) / (1.0 + t).sqrt();
+        true
+    }
+}
+
+/// θ-EM (θ = ½) crosses over from slope 2 (drift error) to its additive-noise order 1 on
+/// [`SmallNoise`]. A fit through every level of 8…4096 mixes the two; the fit window anchored
+/// at the fine end drops the coarse levels, names the crossover, and fits ≈ 1. Tolerance:
+/// 400 paths, fixed seed; ±0.2 is several fit SEs here and excludes the mixed slope.
+#[test]
+fn the_fit_window_detects_theta_ems_crossover() {
+    let noise: fn(f64, &mut [f64]) = |t, b| b[0] = ALPHA * BETA_SMALL / (1.0 + t).sqrt();
+    let p = SmallNoise(AdditiveFn::new(1, 1, noise));
+    let steps = vec![8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096];
+    let cfg = StrongConfig { bootstrap: 200, ..StrongConfig::new(vec![SchemeName::ThetaEm(jetsde::scheme::Theta::HALF)], steps.clone(), 400, 19) };
+    let st = jetsde::study::strong::run(&p, &cfg, &Progress::hidden()).unwrap();
+    let f = &st.fits[0];
+    eprintln!("theta-em: {:.3} [{:.3}, {:.3}] boot [{:?}, {:?}] on {} levels; dropped {:?}", f.order, f.ci_low, f.ci_high, f.boot_low, f.boot_high, f.h_used.len(), f.dropped);
+    for q in &st.points {
+        eprintln!("  n = {:5}: mean {:.3e}, median {:.3e}", q.steps, q.error, q.median);
+    }
+    assert!((f.order - 1.0).abs() < 0.2, "{}", f.order);
+    assert!(!f.dropped.is_empty() && f.dropped.last().unwrap().contains("crossover"), "{:?}", f.dropped);
+    assert_eq!(f.dropped.len() + f.h_used.len(), steps.len());
+}
+
+/// Heavy tails are flagged with the path that causes them: EM on a strongly multiplicative
+/// GBM (`dX = 2.5 X dW`, exact `exp(−3.125 t + 2.5 W)`) at 4 steps has log-normal-like path
+/// errors whose largest exceeds 100 × the median; the additive problem's errors do not.
+#[test]
+fn heavy_tailed_levels_are_flagged_with_their_path() {
+    struct Wild(FnSde<fn(f64, &[f64], &mut [f64]), DiagonalFn<fn(f64, usize, f64) -> f64>>);
+    impl Sde for Wild {
+        type Diffusion = DiagonalFn<fn(f64, usize, f64) -> f64>;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn drift(&self, t: f64, x: &[f64], out: &mut [f64]) {
+            self.0.drift(t, x, out)
+        }
+        fn diffusion(&self) -> &Self::Diffusion {
+            self.0.diffusion()
+        }
+    }
+    impl TestProblem for Wild {
+        fn name(&self) -> &'static str {
+            "wild-gbm"
+        }
+        fn x0(&self) -> Vec<f64> {
+            vec![1.0]
+        }
+        fn t_end(&self) -> f64 {
+            1.0
+        }
+        fn exact(&self, t: f64, w: &[f64], out: &mut [f64]) -> bool {
+            out[0] = (-3.125 * t + 2.5 * w[0]).exp();
+            true
+        }
+    }
+    let p = Wild(FnSde::new(1, |_t, _x, out| out[0] = 0.0, DiagonalFn::new(1, |_t, _k, x| 2.5 * x)));
+    let cfg = StrongConfig { bootstrap: 0, ..StrongConfig::new(vec![SchemeName::Em], vec![4, 8], 500, 5) };
+    let st = jetsde::study::strong::run(&p, &cfg, &Progress::hidden()).unwrap();
+    let q = &st.points[0];
+    eprintln!("wild: mean {:e} median {:e} q95 {:e} max {:e} at path {}", q.error, q.median, q.q95, q.max, q.max_path);
+    assert!(q.heavy_tail && q.max > 100.0 * q.median, "{q:?}");
+    assert_eq!(st.errors[0][0][q.max_path], q.max);
+    assert!(q.q05 <= q.median && q.median <= q.q95 && q.q95 <= q.max);
+    let light = jetsde::study::strong::run(&additive(), &StrongConfig { bootstrap: 0, ..StrongConfig::new(vec![SchemeName::Em], vec![4, 8], 500, 5) }, &Progress::hidden()).unwrap();
+    assert!(light.points.iter().all(|q| !q.heavy_tail), "{:?}", light.points);
+}

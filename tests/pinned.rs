@@ -6,6 +6,9 @@
 //! files — a different step, event order, rounding — changes its hash; a change that is meant
 //! to move them must say so and re-pin with that command.
 //!
+//! Columns appended since (`orders.csv`'s `dropped`) are cut before hashing (`content`), so
+//! the pins still hold every earlier byte.
+//!
 //! Re-pinned once on purpose: `late-ensemble/stationary.csv` and `summary.csv`, when the
 //! crate's two mean/SE functions became one (`stats::mean_sd`, SE `√(s²/n)` instead of
 //! `s/√n`): their `se` column moved in the last digit, every other byte of every file stayed.
@@ -64,6 +67,14 @@ fn files(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
 fn content(p: &Path) -> Vec<u8> {
     let bytes = std::fs::read(p).unwrap();
     let name = p.file_name().unwrap().to_string_lossy();
+    if name == "orders.csv" {
+        // `dropped` (the fit window's left-out levels, issue 19) was appended after the pin:
+        // the pinned bytes are those of every earlier column, which must not move.
+        let text = String::from_utf8(bytes).unwrap();
+        assert!(text.starts_with("scheme,order,") && text.lines().next().unwrap().ends_with(",levels,dropped"), "{text}");
+        let kept: Vec<&str> = text.split('\n').map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a)).collect();
+        return kept.join("\n").into_bytes();
+    }
     if name != "first_hit.csv" && name != "stationary_trajectories.csv" {
         return bytes;
     }

@@ -104,3 +104,31 @@ fn dt_with_an_off_ladder_n_max_ends() {
     let e = select(&p, &cfg, &jetsde::study::Progress::hidden()).err().expect("1e-12 is unreachable at n ≤ 300").to_string();
     assert!(e.contains("--tol") && e.contains("T/256"), "{e}");
 }
+
+/// The fit window (issue 19): anchored at the three finest levels, it keeps coarser levels
+/// while their local slope agrees with the window's, and drops the first that does not (a
+/// crossover) and everything coarser, saying why; a clean power law loses nothing.
+#[test]
+fn fit_window_drops_the_levels_above_a_slope_crossover() {
+    let h: Vec<f64> = (0..7).map(|k| 0.5f64.powi(k)).collect();
+    // Slope 2 on the three coarsest levels, then slope 1; SE 1 % of each error.
+    let mut e = vec![0.0; 7];
+    e[6] = 1e-3;
+    for k in (0..6).rev() {
+        let slope = if k >= 3 { 1.0 } else { 2.0 };
+        e[k] = e[k + 1] * 2f64.powf(slope);
+    }
+    let se: Vec<f64> = e.iter().map(|v| 0.01 * v).collect();
+    let w = fit::fit_window(&h, &e, &se);
+    assert_eq!(w.start, 3, "{w:?}");
+    assert_eq!(w.dropped.len(), 3);
+    assert!(w.dropped[2].contains("crossover") && w.dropped[2].contains("2.00") && w.dropped[2].contains("1.00"), "{w:?}");
+    let clean: Vec<f64> = h.iter().map(|h| h * h).collect();
+    assert_eq!(fit::fit_window(&h, &clean, &se), fit::FitWindow { start: 0, dropped: vec![] });
+    // Noisy levels (SE 30 %) widen the tolerance to 3σ: a 0.4 kink is then within the noise.
+    let mut kink = clean.clone();
+    kink[0] *= 2f64.powf(0.4);
+    let noisy: Vec<f64> = kink.iter().map(|v| 0.3 * v).collect();
+    assert_eq!(fit::fit_window(&h, &kink, &noisy).start, 0);
+    assert_eq!(fit::fit_window(&h, &kink, &se).start, 1);
+}

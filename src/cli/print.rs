@@ -130,8 +130,13 @@ pub(super) fn print_fits(problem: &str, fits: &[study::OrderFit]) {
             f.ci_high,
             f.expected.map(|e| format!("{e}")).unwrap_or_else(|| "-".into())
         );
+        for d in &f.dropped {
+            println!("    not fitted: {d}");
+        }
     }
 }
+
+
 
 /// The stationary rows (Table 3 layout), with a warning when the window saw nothing.
 pub(super) fn print_stationary(late: &crate::jet::observables::Observations) {

@@ -106,6 +106,7 @@ pub fn convergence(problem: &dyn Problem, plan: &ConvergencePlan) -> Result<Vec<
             let st = problem.strong(&cfg, &progress)?;
             super::strong_rows(&mut conv, &st.points)?;
             super::order_rows(&mut orders, &st.fits)?;
+            super::warn_heavy_tails(&st.points);
             extra.push(serde_json::json!({"reference": st.reference, "reference_check": st.reference_check}));
             if let Some(rc) = &st.reference_check {
                 if !rc.passed {

@@ -19,7 +19,8 @@ fn opt(v: Option<f64>) -> String {
 
 /// Header of `convergence.csv` for strong studies.
 pub const STRONG_HEADER: &[&str] = &[
-    "scheme", "h", "error", "ci_low", "ci_high", "paths", "steps", "se", "rms", "diverged", "drift_evals",
+    "scheme", "h", "error", "ci_low", "ci_high", "paths", "steps", "se", "rms", "diverged", "drift_evals", "median", "q05", "q95",
+    "max", "max_path", "heavy_tail",
 ];
 
 /// The cells of one strong point, in [`STRONG_HEADER`] order.
@@ -36,9 +37,31 @@ pub fn strong_cells(p: &StrongPoint) -> Vec<String> {
         num(p.rms),
         p.diverged.to_string(),
         p.drift_evals.to_string(),
+        num(p.median),
+        num(p.q05),
+        num(p.q95),
+        num(p.max),
+        p.max_path.to_string(),
+        p.heavy_tail.to_string(),
     ]
 }
 
+/// Warn about strong levels whose per-path errors have a heavy tail (a few paths dominate the
+/// mean), naming the path.
+pub fn warn_heavy_tails(points: &[StrongPoint]) {
+    for p in points.iter().filter(|p| p.heavy_tail) {
+        eprintln!(
+            "warning: {} at h = {:e}: path {} has error {:e}, more than {}× the median {:e} (mean {:e}); a few paths dominate the mean",
+            p.scheme,
+            p.h,
+            p.max_path,
+            p.max,
+            crate::study::strong::HEAVY_TAIL_RATIO,
+            p.median,
+            p.error
+        );
+    }
+}
 /// Strong points as CSV rows.
 pub fn strong_rows(out: &mut CsvOut, pts: &[StrongPoint]) -> Result<()> {
     for p in pts {
@@ -95,7 +118,7 @@ pub fn diff_rows(out: &mut CsvOut, pts: &[crate::study::WeakDiffPoint]) -> Resul
 
 /// Header of `orders.csv`.
 pub const ORDERS_HEADER: &[&str] = &[
-    "scheme", "order", "ci_low", "ci_high", "target", "se", "constant", "boot_low", "boot_high", "expected", "levels",
+    "scheme", "order", "ci_low", "ci_high", "target", "se", "constant", "boot_low", "boot_high", "expected", "levels", "dropped",
 ];
 
 /// Fits as CSV rows.
@@ -113,6 +136,7 @@ pub fn order_rows(out: &mut CsvOut, fits: &[OrderFit]) -> Result<()> {
             opt(f.boot_high),
             opt(f.expected),
             f.h_used.len().to_string(),
+            f.dropped.join("; "),
         ])?;
     }
     out.flush()

@@ -28,6 +28,8 @@ pub struct OrderFit {
     pub expected: Option<f64>,
     /// Step sizes used in the fit.
     pub h_used: Vec<f64>,
+    /// Levels left out of the fit and why ([`fit_window`]), coarsest first; empty if none.
+    pub dropped: Vec<String>,
 }
 
 /// Result of a weighted line fit `y = a + p x`.
@@ -132,6 +134,60 @@ pub fn asymptotic_start(h: &[f64], e: &[f64]) -> usize {
         start += 1;
     }
     start
+}
+
+/// The fit window a strong study uses, and what it left out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitWindow {
+    /// Index of the first (coarsest) level kept.
+    pub start: usize,
+    /// One sentence per dropped level, coarsest first.
+    pub dropped: Vec<String>,
+}
+
+/// Choose the fit window by detecting a slope crossover, anchored at the fine end where the
+/// asymptotic regime is (levels sorted by decreasing `h`, with mean errors `e` and their
+/// standard errors `se`).
+///
+/// **Rule.** The finest three levels are always kept; their OLS slope is the window slope `p`.
+/// Going to coarser levels one at a time, level `k` joins if the local slope `s_k` between it
+/// and its finer neighbour is within `tol_k = max(0.25, 3σ_k)` of the slope `p` of the window so
+/// far (`p` is refitted as levels join), where `σ_k = √(r_k² + r_{k+1}²)/|ln(h_k/h_{k+1})|` with
+/// `r = se/e` is the local slope's standard error ignoring the positive correlation of levels
+/// on the same paths (so `σ_k` is an upper bound and the rule errs towards keeping levels).
+/// The first level that fails — a crossover, e.g. θ-EM's drift-dominated slope 2 above its
+/// noise-dominated slope 1 — and every coarser level are dropped. Fewer than four levels:
+/// nothing is dropped.
+pub fn fit_window(h: &[f64], e: &[f64], se: &[f64]) -> FitWindow {
+    let n = h.len();
+    if n < 4 {
+        return FitWindow { start: 0, dropped: Vec::new() };
+    }
+    let local = |k: usize| (e[k].ln() - e[k + 1].ln()) / (h[k].ln() - h[k + 1].ln());
+    let sigma = |k: usize| {
+        let r = |i: usize| if e[i] > 0.0 && se[i].is_finite() { se[i] / e[i] } else { 0.0 };
+        (r(k).powi(2) + r(k + 1).powi(2)).sqrt() / (h[k] / h[k + 1]).ln().abs()
+    };
+    let mut start = n - 3;
+    while start > 0 {
+        let k = start - 1;
+        let p = ols_slope(&h[start..], &e[start..]);
+        let (s, tol) = (local(k), 0.25f64.max(3.0 * sigma(k)));
+        if !((s - p).abs() <= tol) {
+            let mut dropped = vec![format!(
+                "h = {}: local slope {s:.2} to h = {} differs from the finer window's {p:.2} by more than {tol:.2} (crossover)",
+                crate::output::num(h[k]),
+                crate::output::num(h[k + 1])
+            )];
+            for j in (0..k).rev() {
+                dropped.push(format!("h = {}: coarser than the crossover", crate::output::num(h[j])));
+            }
+            dropped.reverse();
+            return FitWindow { start, dropped };
+        }
+        start = k;
+    }
+    FitWindow { start: 0, dropped: Vec::new() }
 }
 
 /// Number of paths for a 95 % CI half-width `target` given a pilot standard deviation `sd`:

@@ -80,6 +80,36 @@ pub struct StrongPoint {
     pub diverged: usize,
     /// Drift evaluations per path.
     pub drift_evals: u64,
+    /// Median of the per-path errors (finite paths).
+    pub median: f64,
+    /// 5 % quantile of the per-path errors.
+    pub q05: f64,
+    /// 95 % quantile of the per-path errors.
+    pub q95: f64,
+    /// Largest per-path error.
+    pub max: f64,
+    /// Index of the path with the largest error (its trajectory index in the study).
+    pub max_path: usize,
+    /// Heavy tail: the largest path error exceeds [`HEAVY_TAIL_RATIO`] × the median, so a
+    /// few paths dominate the mean (look at that path, or report the median).
+    pub heavy_tail: bool,
+}
+
+/// A level's errors have a heavy tail when its largest path error exceeds this multiple of
+/// the median ([`StrongPoint::heavy_tail`]).
+pub const HEAVY_TAIL_RATIO: f64 = 100.0;
+
+/// Median, 5 % and 95 % quantiles, maximum and its path index of the finite entries of `errs`
+/// (indexed by path).
+pub(crate) fn spread(errs: &[f64]) -> (f64, f64, f64, f64, usize) {
+    let mut sorted: Vec<f64> = errs.iter().copied().filter(|e| e.is_finite()).collect();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let (max, max_path) = errs
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.is_finite())
+        .fold((f64::NAN, 0), |(m, i), (j, &e)| if !(e <= m) { (e, j) } else { (m, i) });
+    (fit::percentile(&sorted, 0.5), fit::percentile(&sorted, 0.05), fit::percentile(&sorted, 0.95), max, max_path)
 }
 
 /// The reference check `E‖X_ref(h_ref) − X_ref(h_ref/2)‖`.
@@ -272,6 +302,7 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
             if mean.is_finite() {
                 min_error = min_error.min(mean);
             }
+            let (median, q05, q95, max, max_path) = spread(&errors[si][k]);
             pts.push(StrongPoint {
                 scheme: s.to_string(),
                 steps: n,
@@ -284,6 +315,12 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
                 paths: finite.len(),
                 diverged,
                 drift_evals: evals * n,
+                median,
+                q05,
+                q95,
+                max,
+                max_path,
+                heavy_tail: max > HEAVY_TAIL_RATIO * median,
             });
         }
         fits.push(fit_strong(
@@ -317,7 +354,8 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
     })
 }
 
-/// Fit one scheme's order: WLS on the asymptotic levels, plus a bootstrap over paths.
+/// Fit one scheme's order: WLS on the levels of the fit window ([`fit::fit_window`], which
+/// names the levels it drops), plus a bootstrap over paths.
 fn fit_strong(
     s: SchemeName,
     pts: &[super::StrongPoint],
@@ -331,7 +369,9 @@ fn fit_strong(
         .collect();
     let h: Vec<f64> = usable.iter().map(|&k| pts[k].h).collect();
     let e: Vec<f64> = usable.iter().map(|&k| pts[k].error).collect();
-    let start = fit::asymptotic_start(&h, &e);
+    let se: Vec<f64> = usable.iter().map(|&k| pts[k].se).collect();
+    let window = fit::fit_window(&h, &e, &se);
+    let start = window.start;
     let used = &usable[start..];
     let hu: Vec<f64> = used.iter().map(|&k| pts[k].h).collect();
     let eu: Vec<f64> = used.iter().map(|&k| pts[k].error).collect();
@@ -356,6 +396,7 @@ fn fit_strong(
             boot_high,
             expected,
             h_used: hu,
+            dropped: window.dropped,
         },
         None => OrderFit {
             scheme: s.to_string(),
@@ -369,6 +410,7 @@ fn fit_strong(
             boot_high,
             expected,
             h_used: hu,
+            dropped: window.dropped,
         },
     }
 }

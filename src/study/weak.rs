@@ -251,6 +251,7 @@ fn weak_fit(s: SchemeName, target: &str, h: &[f64], e: &[f64], se: &[f64], expec
         boot_high: None,
         expected,
         h_used: h.to_vec(),
+        dropped: Vec::new(),
     }
 }
 

@@ -313,6 +313,7 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
             if mean.is_finite() {
                 min_error = min_error.min(mean);
             }
+            let (median, q05, q95, max, max_path) = super::strong::spread(&all);
             fixed.push(StrongPoint {
                 scheme: s.to_string(),
                 steps: n,
@@ -325,6 +326,12 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
                 paths: finite.len(),
                 diverged,
                 drift_evals: evals * n,
+                median,
+                q05,
+                q95,
+                max,
+                max_path,
+                heavy_tail: max > super::strong::HEAVY_TAIL_RATIO * median,
             });
         }
     }
@@ -385,6 +392,7 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
                 boot_high: None,
                 expected: None,
                 h_used: tl.clone(),
+                dropped: Vec::new(),
             },
             None => OrderFit {
                 scheme: s.to_string(),
@@ -398,6 +406,7 @@ pub fn adaptive_study<P: TestProblem>(problem: &P, cfg: &AdaptiveWpConfig, progr
                 boot_high: None,
                 expected: None,
                 h_used: tl.clone(),
+                dropped: Vec::new(),
             },
         });
         adaptive.extend(pts);
