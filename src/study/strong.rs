@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use super::fit::{self, OrderFit};
 use super::{Progress, Runner, default_reference, dist, mean_se, noise_keys};
 use crate::brownian::{BrownianPath, BrownianTree, TreeSpec, rng::trajectory_key};
-use crate::catalogue::{ProblemInfo, StrongReference, TestProblem};
+use crate::catalogue::{ProblemInfo, TestProblem};
 use crate::error::{Error, Result};
 use crate::scheme::SchemeName;
 use crate::sde::Diffusion;
@@ -80,6 +80,36 @@ pub struct StrongPoint {
     pub diverged: usize,
     /// Drift evaluations per path.
     pub drift_evals: u64,
+    /// Median of the per-path errors (finite paths).
+    pub median: f64,
+    /// 5 % quantile of the per-path errors.
+    pub q05: f64,
+    /// 95 % quantile of the per-path errors.
+    pub q95: f64,
+    /// Largest per-path error.
+    pub max: f64,
+    /// Index of the path with the largest error (its trajectory index in the study).
+    pub max_path: usize,
+    /// Heavy tail: the largest path error exceeds [`HEAVY_TAIL_RATIO`] × the median, so a
+    /// few paths dominate the mean (look at that path, or report the median).
+    pub heavy_tail: bool,
+}
+
+/// A level's errors have a heavy tail when its largest path error exceeds this multiple of
+/// the median ([`StrongPoint::heavy_tail`]).
+pub const HEAVY_TAIL_RATIO: f64 = 100.0;
+
+/// Median, 5 % and 95 % quantiles, maximum and its path index of the finite entries of `errs`
+/// (indexed by path).
+pub(crate) fn spread(errs: &[f64]) -> (f64, f64, f64, f64, usize) {
+    let mut sorted: Vec<f64> = errs.iter().copied().filter(|e| e.is_finite()).collect();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let (max, max_path) = errs
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.is_finite())
+        .fold((f64::NAN, 0), |(m, i), (j, &e)| if !(e <= m) { (e, j) } else { (m, i) });
+    (fit::percentile(&sorted, 0.5), fit::percentile(&sorted, 0.05), fit::percentile(&sorted, 0.95), max, max_path)
 }
 
 /// The reference check `E‖X_ref(h_ref) − X_ref(h_ref/2)‖`.
@@ -140,26 +170,38 @@ pub(crate) struct SamePaths {
 impl SamePaths {
     /// For the sorted, deduplicated, non-empty `steps`.
     pub(crate) fn new<P: TestProblem>(problem: &P, steps: &[u64], reference_scheme: Option<SchemeName>, reference_factor: u64) -> Result<Self> {
-        let info = problem.info();
+        crate::catalogue::check_structure(problem)?;
+        let name = problem.name();
         let x0 = problem.x0();
-        let t_end = info.t_end;
+        let t_end = problem.t_end();
         let m = problem.diffusion().noise_dim();
-        let exact = info.reference == StrongReference::Exact && {
-            let mut tmp = vec![0.0; x0.len()];
-            problem.exact(t_end, &vec![0.0; m], &mut tmp)
-        };
-        let ref_scheme = reference_scheme.unwrap_or_else(|| default_reference(problem.diffusion().kind()));
+        let exact = problem.has_exact();
+        // The default is the highest-order scheme of the noise kind; where the model refuses it
+        // (Milstein on non-commutative d × m noise) Euler–Maruyama, which every model takes.
+        let ref_scheme = reference_scheme.unwrap_or_else(|| {
+            let best = default_reference(problem.diffusion().kind());
+            if crate::scheme::build(problem, best, name).is_ok() { best } else { SchemeName::Em }
+        });
         let n_ref = *steps.last().expect("non-empty steps") * reference_factor.max(1);
         let reference = if exact {
             "exact solution on the same path".to_string()
         } else {
-            crate::scheme::build(problem, ref_scheme, info.name)?;
+            crate::scheme::build(problem, ref_scheme, name)?;
             format!("{} with {} steps (h = {:e}) on the same path", ref_scheme, n_ref, t_end / n_ref as f64)
         };
         let mut counts = steps.to_vec();
         counts.extend([n_ref, 2 * n_ref]);
-        let spec = TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?;
-        Ok(SamePaths { name: info.name, x0, t_end, m, exact, ref_scheme, n_ref, reference, spec, keys: noise_keys(problem) })
+        let spec = if exact {
+            // No reference run, so the reference levels are not needed, and any ladder the
+            // tree can hold is accepted (7, 11, 13, …). The lattice they would have given is
+            // kept where it is valid, so that one seed gives the same paths as before (a
+            // tree's values between coarse points depend on its lattice); a ladder valid only
+            // without them gets the ladder's own lattice.
+            TreeSpec::for_step_counts(0.0, t_end, &counts, 0).or_else(|_| TreeSpec::for_step_counts(0.0, t_end, steps, 0))?
+        } else {
+            TreeSpec::for_step_counts(0.0, t_end, &counts, 0)?
+        };
+        Ok(SamePaths { name, x0, t_end, m, exact, ref_scheme, n_ref, reference, spec, keys: noise_keys(problem) })
     }
 
     /// The reference end state on `path` into `xref`; with `check`, also the fine run at
@@ -260,6 +302,7 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
             if mean.is_finite() {
                 min_error = min_error.min(mean);
             }
+            let (median, q05, q95, max, max_path) = spread(&errors[si][k]);
             pts.push(StrongPoint {
                 scheme: s.to_string(),
                 steps: n,
@@ -272,6 +315,12 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
                 paths: finite.len(),
                 diverged,
                 drift_evals: evals * n,
+                median,
+                q05,
+                q95,
+                max,
+                max_path,
+                heavy_tail: max > HEAVY_TAIL_RATIO * median,
             });
         }
         fits.push(fit_strong(
@@ -305,7 +354,8 @@ pub fn run<P: TestProblem>(problem: &P, cfg: &StrongConfig, progress: &Progress)
     })
 }
 
-/// Fit one scheme's order: WLS on the asymptotic levels, plus a bootstrap over paths.
+/// Fit one scheme's order: WLS on the levels of the fit window ([`fit::fit_window`], which
+/// names the levels it drops), plus a bootstrap over paths.
 fn fit_strong(
     s: SchemeName,
     pts: &[super::StrongPoint],
@@ -319,7 +369,9 @@ fn fit_strong(
         .collect();
     let h: Vec<f64> = usable.iter().map(|&k| pts[k].h).collect();
     let e: Vec<f64> = usable.iter().map(|&k| pts[k].error).collect();
-    let start = fit::asymptotic_start(&h, &e);
+    let se: Vec<f64> = usable.iter().map(|&k| pts[k].se).collect();
+    let window = fit::fit_window(&h, &e, &se);
+    let start = window.start;
     let used = &usable[start..];
     let hu: Vec<f64> = used.iter().map(|&k| pts[k].h).collect();
     let eu: Vec<f64> = used.iter().map(|&k| pts[k].error).collect();
@@ -344,6 +396,7 @@ fn fit_strong(
             boot_high,
             expected,
             h_used: hu,
+            dropped: window.dropped,
         },
         None => OrderFit {
             scheme: s.to_string(),
@@ -357,6 +410,7 @@ fn fit_strong(
             boot_high,
             expected,
             h_used: hu,
+            dropped: window.dropped,
         },
     }
 }

@@ -108,6 +108,7 @@ pub struct WeakStudy {
 
 /// Monte-Carlo weak study.
 pub fn run<P: TestProblem>(problem: &P, cfg: &WeakConfig, progress: &Progress) -> Result<WeakStudy> {
+    crate::catalogue::check_structure(problem)?;
     let info = problem.info();
     let targets = problem.weak_targets();
     if targets.is_empty() {
@@ -250,6 +251,7 @@ fn weak_fit(s: SchemeName, target: &str, h: &[f64], e: &[f64], se: &[f64], expec
         boot_high: None,
         expected,
         h_used: h.to_vec(),
+        dropped: Vec::new(),
     }
 }
 
