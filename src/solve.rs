@@ -396,6 +396,7 @@ fn integrate<M: Sde, E: Events<M>>(
             return Err(Error::StepSizeTooSmall { t, h: h_prop });
         }
         // A lattice step is never shortened, so it does not ask the observer for its time.
+        let mut output_time = None;
         let tn = if lattice.is_some() {
             prop
         } else {
@@ -404,12 +405,25 @@ fn integrate<M: Sde, E: Events<M>>(
                 // An output time within 1e-9·h of the end is the end (no sliver step after it).
                 if ts > t && ts < cap - 1e-9 * h_prop {
                     cap = ts;
+                    output_time = Some(ts);
                 }
             }
             capped(prop, cap, h_prop)
         };
         let h = if tn == prop { controller.step_length(t, tn) } else { tn - t };
-        increments(scheme.get(), path, ws, m, halves, needs_dz, t, tn)?;
+        increments(scheme.get(), path, ws, m, halves, needs_dz, t, tn).map_err(|e| match (e, output_time) {
+            // A step cut at an output time that the path cannot answer: say who asked.
+            (Error::PathQuery { t0, t1, reason }, Some(ts)) if tn == ts => Error::PathQuery {
+                t0,
+                t1,
+                reason: format!(
+                    "{reason}; the step was cut at the output time {ts} the observer asked for, which \
+                     this path cannot answer: use a BridgedTree (it answers any time exactly) or \
+                     output times on the path's lattice"
+                ),
+            },
+            (e, _) => e,
+        })?;
         if keep_prev {
             ws.x_prev.copy_from_slice(x.get());
         }

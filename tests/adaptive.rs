@@ -967,3 +967,24 @@ fn measure_adaptive_against_fixed_on_the_catalogue() {
         study::with_problem(name, Show(c)).unwrap();
     }
 }
+
+/// Issue 19, item 6: an output time off a plain tree's lattice ends the solve with a
+/// `PathQuery` error that says the observer's output time was the cause and what to use
+/// instead; the same request on a `BridgedTree` over the same tree is answered.
+#[test]
+fn off_lattice_output_time_names_the_observer() {
+    let p = DoubleWell::standard();
+    let spec = TreeSpec::for_step_counts(0.0, 1.0, &[16], 0).unwrap();
+    let mut sch = scheme::build(&p, SchemeName::Em, "dw").unwrap();
+    let mut ws = Workspace::for_model(&p);
+    let mut tree = BrownianTree::new(spec, 4, &[0]).unwrap();
+    let mut obs = SaveAt::new(vec![0.3, 1.0], 1);
+    let mut x = p.x0();
+    let e = solve(&p, sch.as_mut(), &mut tree, &mut ConstantStep::new(1.0 / 16.0), &mut obs, &mut ws, &mut x, 0.0, 1.0, SolveOptions::default()).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, Error::PathQuery { .. }) && msg.contains("output time 0.3") && msg.contains("BridgedTree"), "{msg}");
+    let mut bt = BridgedTree::new(spec, 4, &[0]).unwrap();
+    let mut obs = SaveAt::new(vec![0.3, 1.0], 1);
+    let mut x = p.x0();
+    solve(&p, sch.as_mut(), &mut bt, &mut ConstantStep::new(1.0 / 16.0), &mut obs, &mut ws, &mut x, 0.0, 1.0, SolveOptions::default()).unwrap();
+}
