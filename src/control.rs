@@ -18,6 +18,38 @@ use crate::error::Error;
 use crate::sde::{Diffusion, Sde};
 
 /// The step-controller role.
+///
+/// A controller proposes where each step ends and judges it. A user controller that halves
+/// its step after every step and never rejects, run through the one loop:
+///
+/// ```
+/// use jetsde::brownian::{BridgedTree, TreeSpec};
+/// use jetsde::catalogue::{TestProblem, ou::Ou};
+/// use jetsde::control::StepController;
+/// use jetsde::observe::NoObserver;
+/// use jetsde::scheme::{self, SchemeName};
+/// use jetsde::solve::{SolveOptions, Workspace, solve};
+///
+/// struct Halving { h: f64 }
+/// impl StepController for Halving {
+///     fn reset(&mut self, _t0: f64, _t_end: f64) { self.h = 0.25; }
+///     fn propose(&mut self, t: f64) -> f64 { t + self.h }
+///     fn judge(&mut self, _t: f64, _tn: f64, _x0: &[f64], _x1: &[f64], _e: Option<&[f64]>) -> bool {
+///         self.h = (0.5 * self.h).max(1e-3);
+///         true
+///     }
+///     fn may_reject(&self) -> bool { false }
+/// }
+///
+/// let p = Ou::standard();
+/// let mut sch = scheme::build(&p, SchemeName::Em, "ou").unwrap();
+/// // Steps fall between lattice points: the path store answers any time exactly.
+/// let mut path = BridgedTree::new(TreeSpec { t0: 0.0, t1: 1.0, roots: 1, depth: 4 }, 7, &[0]).unwrap();
+/// let mut x = p.x0();
+/// let st = solve(&p, sch.as_mut(), &mut path, &mut Halving { h: 0.0 }, &mut NoObserver,
+///                &mut Workspace::for_model(&p), &mut x, 0.0, 1.0, SolveOptions::default()).unwrap();
+/// assert!(st.accepted > 8 && x[0].is_finite());
+/// ```
 pub trait StepController: Send {
     /// Start a new solve on `[t0, t_end]`.
     fn reset(&mut self, t0: f64, t_end: f64);

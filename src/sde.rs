@@ -249,6 +249,13 @@ pub trait Diffusion: Sync + Sized {
         None
     }
 
+    /// The smallest state dimension this diffusion can act on (a column-sparse
+    /// [`ConstantNoise`] writes into its listed rows, so it needs `max row + 1`); `0` if it
+    /// knows none. The registry refuses a model whose [`Sde::dim`] is smaller.
+    fn min_state_dim(&self) -> usize {
+        0
+    }
+
     /// `out += Σ_j b^j(t, x) dw_j`.
     fn apply(&self, t: f64, x: &[f64], dw: &[f64], out: &mut [f64]);
 
@@ -411,6 +418,9 @@ impl Diffusion for ConstantNoise {
     }
     fn noise_dim(&self) -> usize {
         self.col_ptr.len() - 1
+    }
+    fn min_state_dim(&self) -> usize {
+        self.rows.iter().max().map_or(0, |&r| r + 1)
     }
     fn apply(&self, t: f64, _x: &[f64], dw: &[f64], out: &mut [f64]) {
         self.add_scaled(t, dw, 1.0, out);

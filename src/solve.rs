@@ -119,6 +119,42 @@ pub struct EventAction {
 ///
 /// What the events did in the step is their [`Record`](Self::Record), which every observer
 /// reads in [`Observer::observe`].
+///
+/// An event that stops the solve the first time the state passes a level, with the time it
+/// stopped at as its record:
+///
+/// ```
+/// use jetsde::brownian::{BrownianTree, TreeSpec};
+/// use jetsde::catalogue::{TestProblem, ou::Ou};
+/// use jetsde::control::ConstantStep;
+/// use jetsde::observe::NoObserver;
+/// use jetsde::scheme::{self, SchemeName};
+/// use jetsde::solve::{EventAction, Events, Resizable, SolveOptions, Workspace, solve_events};
+///
+/// struct Above { level: f64, at: Option<f64> }
+/// impl Events<Ou> for Above {
+///     type Record = Option<f64>;
+///     fn apply(&mut self, _m: &mut Ou, _t0: f64, t1: f64, _x0: &[f64], x: &mut Vec<f64>, _located: bool)
+///         -> jetsde::Result<EventAction> {
+///         let stop = x[0] > self.level;
+///         if stop { self.at = Some(t1); }
+///         Ok(EventAction { resized: false, stop })
+///     }
+///     fn record(&self) -> &Option<f64> { &self.at }
+/// }
+///
+/// let mut p = Ou::standard();
+/// let mut x = p.x0();
+/// let level = x[0] - 1.0;              // far below the start: the first step ends above it
+/// let mut sch = scheme::build(&p, SchemeName::Em, "ou").unwrap();
+/// let rebuild = |m: &Ou| scheme::build(m, SchemeName::Em, "ou");
+/// let mut path = BrownianTree::new(TreeSpec { t0: 0.0, t1: 1.0, roots: 1, depth: 6 }, 3, &[0]).unwrap();
+/// let mut ev = Above { level, at: None };
+/// let target = Resizable { model: &mut p, x: &mut x, scheme: &mut sch, rebuild: &rebuild };
+/// let st = solve_events(target, &mut path, &mut ConstantStep::new(1.0 / 64.0), &mut ev, &mut NoObserver,
+///                       &mut Workspace::new(1, 1), 0.0, 1.0, SolveOptions::default()).unwrap();
+/// assert_eq!((st.accepted, ev.at), (1, Some(1.0 / 64.0)));
+/// ```
 pub trait Events<M: Sde> {
     /// What the last [`apply`](Self::apply) did, for the observers.
     type Record;

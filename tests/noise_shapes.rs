@@ -305,6 +305,8 @@ fn every_scheme_on_every_shape_builds_or_refuses() {
     let mut ran = 0;
     try_all(&FnSde::new(2, lin2, ConstantNoise::from_columns(&[vec![0.1, 0.2]])), "constant 2×1", &mut ran);
     try_all(&FnSde::new(2, lin2, ConstantNoise::none()), "ODE", &mut ran);
+    // A row past the state (component 5 of a 2-vector) is refused, never indexed.
+    try_all(&FnSde::new(2, lin2, ConstantNoise::on_components(&[0, 5], &[0.1, 0.2])), "constant with row 5 on d = 2", &mut ran);
     try_all(&FnSde::new(2, lin2, AdditiveFn::new(2, 3, |t, b: &mut [f64]| b.iter_mut().enumerate().for_each(|(i, v)| *v = 0.1 * (i as f64 + t)))), "additive B(t) 2×3", &mut ran);
     try_all(&FnSde::new(2, lin2, ScalarNoise::new(2, |_t, x: &[f64], o: &mut [f64]| { o[0] = 0.2 * x[1]; o[1] = 0.1; })), "scalar 2×1", &mut ran);
     try_all(&FnSde::new(2, lin2, DiagonalFn::new(2, |_t, _k, x| 0.2 * x)), "diagonal 2×2", &mut ran);

@@ -705,6 +705,14 @@ pub fn build<M: Sde + 'static>(model: &M, name: SchemeName, problem: &str) -> Re
              give the diffusion one row per state component"
         ));
     }
+    let need = model.diffusion().min_state_dim();
+    if need > d {
+        return shape(format!(
+            "the diffusion writes into state component {} but the model's state has dimension d = {d}; \
+             every noise row must be below d",
+            need - 1
+        ));
+    }
     if model.diffusion().kind() == crate::sde::NoiseKind::Diagonal && m != d {
         return shape(format!(
             "the noise is declared diagonal with m = {m} Wiener components on a state of dimension d = {d}; \
