@@ -81,6 +81,12 @@ impl SplitCoef {
         }
     }
 
+    /// The split's offsets `(a, b = h − a)` from the two ends.
+    #[inline]
+    pub fn offsets(&self) -> (f64, f64) {
+        (self.a, self.b)
+    }
+
     /// The split of `(ΔW, H) = (w, hh)` with the three standard normals `u` ([`split_at`]).
     #[inline]
     pub fn split(&self, w: f64, hh: f64, u: [f64; 3]) -> Split {

@@ -80,6 +80,18 @@ pub fn chen_append(w: &mut f64, z: &mut f64, w2: f64, z2: f64, len2: f64) {
     *w += w2;
 }
 
+/// The position of `key` in `old`, scanning forward from `*from`, which moves past a match.
+/// Components keep their order across a bead-set change (beads are inserted and removed, not
+/// permuted), so matching a new key list against the old one this way is O(1) amortised per
+/// key; a key not found ahead is reported new, which is correct in any case (the caller
+/// computes it afresh: path values are pure functions of the key).
+#[inline]
+pub(crate) fn find_forward(old: &[u64], key: u64, from: &mut usize) -> Option<usize> {
+    let q = (*from..old.len()).find(|&q| old[q] == key)?;
+    *from = q + 1;
+    Some(q)
+}
+
 /// Convert a float time to an integer lattice coordinate, or fail if it is not on the lattice.
 ///
 /// `scale` is the number of lattice cells per unit time from the lattice origin `origin`.

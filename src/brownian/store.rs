@@ -4,7 +4,7 @@
 use super::bridge::{SplitCoef, dz_of};
 use super::rng::{KeyedRng, combine, combine_mixed, mix_field};
 use super::tree::{BrownianTree, TreeSpec};
-use super::{BrownianPath, chen_append};
+use super::{BrownianPath, chen_append, find_forward};
 use crate::error::{Error, Result};
 
 const STORE_TAG: u64 = 0x0053_544F_5245; // "STORE"
@@ -95,12 +95,13 @@ fn split_field(t: f64, a: f64, b: f64) -> u64 {
     combine(combine(t.to_bits(), a.to_bits()), b.to_bits())
 }
 
-/// The exact split of a piece of length `len` with `(ΔW, H) = (w, hh)` at offset `a`, drawn
-/// from the component's hashed `key` and the split's `mix_field(field)` (`coef` =
-/// `SplitCoef::new(len, a)`, shared by the components): `(left, right)`.
+/// The exact split of a piece with `(ΔW, H) = (w, hh)` at the offset `coef` was made for
+/// (`SplitCoef::new(len, a)`, shared by the components), drawn from the component's hashed
+/// `key` and the split's `mix_field(field)`: `(left, right)`.
 #[inline]
-fn split_piece(key: u64, mixed_field: u64, coef: &SplitCoef, len: f64, a: f64, w: f64, hh: f64) -> ((f64, f64), (f64, f64)) {
-    if a > 0.0 && len - a > 0.0 {
+fn split_piece(key: u64, mixed_field: u64, coef: &SplitCoef, w: f64, hh: f64) -> ((f64, f64), (f64, f64)) {
+    let (a, b) = coef.offsets();
+    if a > 0.0 && b > 0.0 {
         let mut rng = KeyedRng::new(combine_mixed(key, mixed_field));
         let u = [rng.normal(), rng.normal(), rng.normal()];
         let s = coef.split(w, hh, u);
@@ -273,7 +274,7 @@ impl BridgedTree {
         let coef = SplitCoef::new(len, a);
         for c in 0..m {
             let (w, hh) = (self.w[p.slot * m + c], self.hh[p.slot * m + c]);
-            let (l, r) = split_piece(self.keys[c], field, &coef, len, a, w, hh);
+            let (l, r) = split_piece(self.keys[c], field, &coef, w, hh);
             self.w[p.slot * m + c] = l.0;
             self.hh[p.slot * m + c] = l.1;
             self.w[right * m + c] = r.0;
@@ -297,18 +298,20 @@ impl BridgedTree {
             let k = (((mid - self.t0) * self.scale).floor() as u64).min(self.cells - 1);
             let (ca, cb) = (self.lattice_time(k), self.lattice_time(k + 1));
             let (w, hh) = self.tree.leaf_uncached(c, k);
+            // The rest of the cell [cur, cb] with (ΔW, H) = (cw, ch), split at `t`.
+            let split = |t: f64, cur: f64, cw: f64, ch: f64| {
+                split_piece(key, mix_field(split_field(t, cur, cb)), &SplitCoef::new(cb - cur, t - cur), cw, ch)
+            };
             // The rest of the cell not yet handed to a piece: [cur_a, cb] with (cw, ch).
             let (mut cur_a, mut cw, mut ch) = (ca, w, hh);
             while i < self.pieces.len() && self.pieces[i].a < cb {
                 let p = self.pieces[i];
                 if p.a > cur_a {
-                    let (len, a) = (cb - cur_a, p.a - cur_a);
-                    let (_, r) = split_piece(key, mix_field(split_field(p.a, cur_a, cb)), &SplitCoef::new(len, a), len, a, cw, ch);
+                    let (_, r) = split(p.a, cur_a, cw, ch);
                     (cur_a, cw, ch) = (p.a, r.0, r.1);
                 }
                 let v = if p.b < cb {
-                    let (len, a) = (cb - cur_a, p.b - cur_a);
-                    let (l, r) = split_piece(key, mix_field(split_field(p.b, cur_a, cb)), &SplitCoef::new(len, a), len, a, cw, ch);
+                    let (l, r) = split(p.b, cur_a, cw, ch);
                     (cur_a, cw, ch) = (p.b, r.0, r.1);
                     l
                 } else {
@@ -357,13 +360,10 @@ impl BrownianPath for BridgedTree {
         self.spare_hh.clear();
         self.spare_hh.resize(self.slots * m, 0.0);
         if !self.pieces.is_empty() {
-            // Components keep their order across a bead-set change: a forward scan finds each
-            // old key in O(1) amortised (a key not found ahead is sampled afresh).
-            let mut q0 = 0usize;
+            let mut from = 0usize;
             for c in 0..m {
-                match (q0..m_old).find(|&q| self.old_keys[q] == self.keys[c]) {
+                match find_forward(&self.old_keys, self.keys[c], &mut from) {
                     Some(q) => {
-                        q0 = q + 1;
                         for p in &self.pieces {
                             self.spare_w[p.slot * m + c] = self.w[p.slot * m_old + q];
                             self.spare_hh[p.slot * m + c] = self.hh[p.slot * m_old + q];

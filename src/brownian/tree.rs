@@ -2,7 +2,7 @@
 
 use super::bridge::{Split, dz_of, midpoint_scaled};
 use super::rng::{KeyedRng, combine, combine_mixed, mix_field};
-use super::{BrownianPath, chen_append, lattice_coord};
+use super::{BrownianPath, chen_append, find_forward, lattice_coord};
 use crate::error::{Error, Result};
 
 const TREE_TAG: u64 = 0x5452_4545; // "TREE"
@@ -230,16 +230,7 @@ impl BrownianTree {
     /// The midpoint split of node `j` at level `e` (values `(w, h)`) of the root keyed `rootkey`.
     #[inline]
     fn split_value(&self, rootkey: u64, e: u32, j: u64, w: f64, h: f64) -> Split {
-        self.split_mixed(rootkey, mix_field(node_field(e, j)), e, w, h)
-    }
-
-    #[inline]
-    fn split_mixed(&self, rootkey: u64, mixed: u64, e: u32, w: f64, h: f64) -> Split {
-        let mut rng = KeyedRng::new(combine_mixed(rootkey, mixed));
-        let (sz, sn) = self.scales[e as usize];
-        let z = sz * rng.normal();
-        let n = sn * rng.normal();
-        midpoint_scaled(w, h, z, n)
+        split_keyed(rootkey, mix_field(node_field(e, j)), self.scales[e as usize], w, h)
     }
 
     /// Cache root `root` for every component (and forget the levels below the old one).
@@ -282,16 +273,12 @@ impl BrownianTree {
         let m = self.keys.len();
         let side = if e == 0 { 0 } else { 2 * (anc & 1) as usize };
         let mixed = mix_field(node_field(e, anc));
-        let (sz, sn) = self.scales[e as usize];
+        let scales = self.scales[e as usize];
         let (src, dst) = self.vals.split_at_mut((e as usize + 1) * m);
         let src = &src[e as usize * m..];
         for c in 0..m {
             let p = src[c];
-            let mut rng = KeyedRng::new(combine_mixed(self.rootkey[c], mixed));
-            let z = sz * rng.normal();
-            let n = sn * rng.normal();
-            let s = midpoint_scaled(p[side], p[side + 1], z, n);
-            dst[c] = [s.left.0, s.left.1, s.right.0, s.right.1];
+            dst[c] = lanes(split_keyed(self.rootkey[c], mixed, scales, p[side], p[side + 1]));
         }
         self.parent[e as usize + 1] = anc;
     }
@@ -313,6 +300,22 @@ impl BrownianTree {
         }
         e as u32 - 1
     }
+}
+
+/// The midpoint split of `(ΔW, H) = (w, h)` with the two normals of the stream keyed
+/// `combine_mixed(rootkey, mixed)`, scaled by the level's `(√(len/16), √(len/12))`.
+#[inline]
+fn split_keyed(rootkey: u64, mixed: u64, (sz, sn): (f64, f64), w: f64, h: f64) -> Split {
+    let mut rng = KeyedRng::new(combine_mixed(rootkey, mixed));
+    let z = sz * rng.normal();
+    let n = sn * rng.normal();
+    midpoint_scaled(w, h, z, n)
+}
+
+/// A split as the cache's lanes `[ΔW_left, H_left, ΔW_right, H_right]`.
+#[inline]
+fn lanes(s: Split) -> [f64; 4] {
+    [s.left.0, s.left.1, s.right.0, s.right.1]
 }
 
 /// Field of the split of node `j` at level `e`: `(j << 6) | (e + 1)` is unique per node
@@ -353,16 +356,11 @@ impl BrownianPath for BrownianTree {
         self.spare_vals.resize(levels * m, [0.0; 4]);
         self.spare_rootkey.clear();
         self.spare_rootkey.resize(m, 0);
-        // Components keep their order across a bead-set change (beads are inserted and
-        // removed, not permuted), so a forward scan finds each old key in O(1) amortised; a
-        // key not found ahead is computed afresh (correct in any case: values are pure).
-        let mut p = 0usize;
+        let mut from = 0usize;
         for c in 0..m {
             let key = self.keys[c];
-            let found = (p..m_old).find(|&q| self.old_keys[q] == key);
-            match found {
+            match find_forward(&self.old_keys, key, &mut from) {
                 Some(q) => {
-                    p = q + 1;
                     self.spare_rootkey[c] = self.rootkey[q];
                     for e in 0..=e_chain as usize {
                         self.spare_vals[e * m + c] = self.vals[e * m_old + q];
@@ -380,8 +378,7 @@ impl BrownianPath for BrownianTree {
                             let v = self.spare_vals[e as usize * m + c];
                             (w, h) = (v[side], v[side + 1]);
                         }
-                        let s = self.split_value(rk, e, anc, w, h);
-                        self.spare_vals[(e as usize + 1) * m + c] = [s.left.0, s.left.1, s.right.0, s.right.1];
+                        self.spare_vals[(e as usize + 1) * m + c] = lanes(self.split_value(rk, e, anc, w, h));
                     }
                 }
             }
