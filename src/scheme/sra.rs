@@ -87,27 +87,7 @@ where
         if bm.time_dependent() {
             return self.step_time_dependent(model, t, h, x, dw, dz);
         }
-        // w = BΔZ/h
-        self.w.fill(0.0);
-        bm.add_scaled(t, dz, 1.0 / h, &mut self.w);
-        model.drift(t, x, &mut self.k[0]);
-        for i in 1..tab.stages() {
-            self.stage.copy_from_slice(x);
-            for j in 0..i {
-                let (aij, bij) = (tab.a[i][j], tab.b[i][j]);
-                if aij != 0.0 {
-                    for (sq, &k) in self.stage.iter_mut().zip(&self.k[j]) {
-                        *sq += h * aij * k;
-                    }
-                }
-                if bij != 0.0 {
-                    for (sq, &w) in self.stage.iter_mut().zip(&self.w) {
-                        *sq += bij * w;
-                    }
-                }
-            }
-            model.drift(t + tab.c[i] * h, &self.stage, &mut self.k[i]);
-        }
+        self.stages(model, t, h, x, dz, false);
         // x += h Σ α_i k_i, estimate e = h(Σ α_i k_i − k_1), accumulated stage by stage so
         // every loop is a contiguous axpy.
         for (e, &k0) in self.est.iter_mut().zip(&self.k[0]) {
@@ -134,15 +114,20 @@ where
 }
 
 impl Sra {
-    /// The step with `B(t)` read at the noise stage times (module docs). A separate path so
-    /// that the constant-noise step keeps its operations, and its results, bit for bit.
-    fn step_time_dependent<M>(&mut self, model: &M, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64])
+    /// The stages `k_i = a(t + c_i h, X_n + h Σ_j a_ij k_j + Σ_j b_ij B ΔZ/h)` into `self.k`.
+    /// With constant `B` the noise term is `w = BΔZ/h`, formed once (the constant-noise step's
+    /// operations, bit for bit); with `B(t)` (`time_dependent`) it is `B(t + c⁽¹⁾_j h)ΔZ/h`.
+    fn stages<M>(&mut self, model: &M, t: f64, h: f64, x: &[f64], dz: &[f64], time_dependent: bool)
     where
         M: Sde,
         M::Diffusion: AdditiveNoise,
     {
         let tab = self.tab;
         let bm = model.diffusion();
+        if !time_dependent {
+            self.w.fill(0.0);
+            bm.add_scaled(t, dz, 1.0 / h, &mut self.w);
+        }
         model.drift(t, x, &mut self.k[0]);
         for i in 1..tab.stages() {
             self.stage.copy_from_slice(x);
@@ -154,11 +139,29 @@ impl Sra {
                     }
                 }
                 if bij != 0.0 {
-                    bm.add_scaled(t + tab.c1[j] * h, dz, bij / h, &mut self.stage);
+                    if time_dependent {
+                        bm.add_scaled(t + tab.c1[j] * h, dz, bij / h, &mut self.stage);
+                    } else {
+                        for (sq, &w) in self.stage.iter_mut().zip(&self.w) {
+                            *sq += bij * w;
+                        }
+                    }
                 }
             }
             model.drift(t + tab.c[i] * h, &self.stage, &mut self.k[i]);
         }
+    }
+
+    /// The step with `B(t)` read at the noise stage times (module docs). A separate path so
+    /// that the constant-noise step keeps its operations, and its results, bit for bit.
+    fn step_time_dependent<M>(&mut self, model: &M, t: f64, h: f64, x: &mut [f64], dw: &[f64], dz: &[f64])
+    where
+        M: Sde,
+        M::Diffusion: AdditiveNoise,
+    {
+        let tab = self.tab;
+        let bm = model.diffusion();
+        self.stages(model, t, h, x, dz, true);
         // est = h(Σ α_i k_i − k_1) + Σ_i (β⁽¹⁾_i ΔW + β⁽²⁾_i ΔZ/h) B(t + c⁽¹⁾_i h) − B(t)ΔW.
         for (e, &k0) in self.est.iter_mut().zip(&self.k[0]) {
             *e = -h * k0;
