@@ -5,11 +5,9 @@
 //! 2.5 ms: four trajectories take about a second.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn jetsde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_jetsde"))
-}
+mod cli_run;
+use cli_run::{assert_same_files, files, jetsde, run};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("jetsde-shards-{name}-{}", std::process::id()));
@@ -28,41 +26,18 @@ fn short_scene(dir: &Path) -> PathBuf {
     p
 }
 
-fn run(args: &[&str]) -> std::process::Output {
-    let out = jetsde().args(args).output().unwrap();
-    assert!(out.status.success(), "jetsde {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
-    out
-}
-
 fn fails(args: &[&str]) -> String {
     let out = jetsde().args(args).output().unwrap();
     assert!(!out.status.success(), "jetsde {} succeeded", args.join(" "));
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// Every file under `dir` (relative paths, sorted).
-fn files(dir: &Path) -> Vec<PathBuf> {
-    fn walk(root: &Path, d: &Path, v: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() { walk(root, &p, v) } else { v.push(p.strip_prefix(root).unwrap().to_path_buf()) }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, dir, &mut v);
-    v.sort();
-    v
-}
-
-/// `b` has the files of `a` with the same bytes, `meta.json` aside (its run facts differ).
-pub fn assert_same_files(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa, fb, "{} and {} hold different files", a.display(), b.display());
+/// `b` has the files of `a` with the same bytes, `meta.json` aside (its run facts differ),
+/// and they are a full ensemble's.
+fn assert_same_ensemble(a: &Path, b: &Path) {
+    let fa = files(a);
     assert!(fa.len() > 10, "too few files to be a full ensemble: {fa:?}");
-    for f in fa.iter().filter(|f| f.file_name().unwrap() != "meta.json") {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{} differs between the unsharded run and the merge", f.display());
-    }
+    assert_same_files(a, b);
 }
 
 #[test]
@@ -79,7 +54,7 @@ fn merged_shards_are_the_unsharded_ensemble_byte_for_byte() {
     }
     // Shards in any order.
     run(&["merge", &d("s2"), &d("s0"), &d("s1"), "--out", &d("merged")]);
-    assert_same_files(&dir.join("full"), &dir.join("merged"));
+    assert_same_ensemble(&dir.join("full"), &dir.join("merged"));
     for f in ["summary.csv", "stationary.csv", "density.vtk", "deposition.csv", "profiles.csv", "mean_series.csv", "impacts/trajectory_0003.csv", "series/trajectory_0002.csv"] {
         assert!(dir.join("merged").join(f).exists(), "{f} missing");
     }

@@ -4,43 +4,12 @@
 //! merged are the unsharded sweep byte for byte; a sweep run again reuses its finished points
 //! and writes the same bytes.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
+mod cli_run;
 mod csv_rows;
+use cli_run::{assert_same_files, run};
 use csv_rows::read_csv;
-
-fn jetsde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_jetsde"))
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    let out = jetsde().args(args).output().unwrap();
-    assert!(out.status.success(), "jetsde {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
-    out
-}
-
-fn files(dir: &Path) -> Vec<PathBuf> {
-    fn walk(root: &Path, d: &Path, v: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() { walk(root, &p, v) } else { v.push(p.strip_prefix(root).unwrap().to_path_buf()) }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, dir, &mut v);
-    v.sort();
-    v
-}
-
-/// The same files with the same bytes under `a` and `b`, every `meta.json` aside (run facts).
-fn assert_same_files(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa, fb, "{} and {} hold different files", a.display(), b.display());
-    for f in fa.iter().filter(|f| f.file_name().unwrap() != "meta.json") {
-        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{} differs between {} and {}", f.display(), a.display(), b.display());
-    }
-}
 
 #[test]
 fn a_sweep_writes_its_table_and_figures_and_shards_merge_to_it() {
